@@ -1,0 +1,343 @@
+"""TabletopEnv: the Fetch robot at a table, a suite of language-specified tasks."""
+
+from __future__ import annotations
+
+import zlib
+from typing import Any
+
+import cv2
+import gymnasium as gym
+import mujoco
+import numpy as np
+from gymnasium import spaces
+
+from rss_gym.envs.tabletop import conditions
+from rss_gym.envs.tabletop.layout import Layout, sample_layout
+from rss_gym.envs.tabletop.scene import TABLE_TOP, object_spec, scene_xml
+from rss_gym.instruction_space import instruction_space
+from rss_gym.tasks import Task, find_task, suite as get_suite
+
+OBS_MODES = ("state", "pixels", "state+pixels")
+REWARD_TYPES = ("sparse", "dense")
+SPLITS = ("all", "train", "heldout")
+CAMERAS = ("agentview", "sideview")  # agentview faces the robot from across the table, as LIBERO's
+
+N_SUBSTEPS = 20  # physics steps of 2 ms per env step: 25 Hz control, as gymnasium-robotics Fetch
+MAX_DELTA = 0.05  # metres of end-effector motion per unit of action, as Fetch
+DOWN_QUAT = np.array([1.0, 0.0, 1.0, 0.0]) / np.sqrt(2.0)  # gripper pointing down
+_ROBOT_INIT_QPOS = {"robot0:slide0": 0.405, "robot0:slide1": 0.48, "robot0:slide2": 0.0}
+_GRIPPER_HOME_OFFSET = np.array([-0.498, 0.005, -0.431 + 0.2])
+
+
+class TabletopEnv(gym.Env):
+    """A Tabletop suite: one MuJoCo scene, ten tasks told apart by the instruction.
+
+    Observations are a dict: ``"instruction"`` (the task's canonical instruction), ``"state"``
+    (float32, see :attr:`state_layout`) and, with ``obs_mode="pixels"`` or ``"state+pixels"``,
+    ``"image"`` (uint8, HxWx3). Actions are ``[dx, dy, dz, gripper]`` in [-1, 1]: end-effector
+    motion of up to 5 cm per step and the gripper opening (+1 opens, -1 closes).
+
+    ``task`` fixes the task (index, id or instruction); by default each reset samples one from
+    ``split``. ``reset(options={"task": ..., "init_state": k})`` picks the task and its k-th fixed
+    initial state, which depends only on (suite, task, k), like LIBERO's init files.
+
+    >>> import gymnasium as gym, rss_gym
+    >>> env = gym.make("rss_gym/TabletopGoal-v0", task=0)
+    >>> obs, info = env.reset(seed=0)
+    >>> obs["instruction"]
+    'put the red cube on the plate'
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 25}
+
+    def __init__(
+        self,
+        suite: str = "goal",
+        task: int | str | None = None,
+        split: str = "all",
+        obs_mode: str = "state",
+        reward_type: str = "sparse",
+        image_size: int | tuple[int, int] = 128,
+        camera: str = "agentview",
+        render_mode: str | None = None,
+        render_size: tuple[int, int] = (256, 256),
+    ):
+        self.suite = get_suite(suite)
+        if obs_mode not in OBS_MODES:
+            raise ValueError(f"unknown obs_mode {obs_mode!r}; valid obs modes: {list(OBS_MODES)}")
+        if reward_type not in REWARD_TYPES:
+            raise ValueError(f"unknown reward_type {reward_type!r}; valid reward types: {list(REWARD_TYPES)}")
+        if split not in SPLITS:
+            raise ValueError(f"unknown split {split!r}; valid splits: {list(SPLITS)}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}")
+        if camera not in CAMERAS:
+            raise ValueError(f"unknown camera {camera!r}; valid cameras: {list(CAMERAS)}")
+        self.obs_mode, self.reward_type, self.render_mode, self.camera = obs_mode, reward_type, render_mode, camera
+        self.image_size = (image_size, image_size) if isinstance(image_size, int) else tuple(image_size)
+        self.render_size = tuple(render_size)
+        self.fixed_task = find_task(self.suite.name, task) if task is not None else None
+        self.task_pool = [t for t in self.suite.tasks if split == "all" or t.split == split]
+
+        self.object_names = list(self.suite.objects)
+        self.zone_names = list(self.suite.zones)
+        self.model = mujoco.MjModel.from_xml_string(scene_xml(self.object_names, self.suite.zones))
+        self.data = mujoco.MjData(self.model)
+        self._ids(self.model)
+        mocap_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "robot0:mocap")
+        self.model.geom_rgba[self.model.geom_bodyid == mocap_body, 3] = 0.0  # hide the mocap markers
+        self._home = self._settle_robot()
+
+        self.state_layout = self._state_layout()
+        n_state = max(s.stop for s in self.state_layout.values())
+        obs_spaces: dict[str, spaces.Space] = {"instruction": instruction_space()}
+        if "state" in obs_mode:
+            obs_spaces["state"] = spaces.Box(-np.inf, np.inf, (n_state,), np.float32)
+        if "pixels" in obs_mode:
+            obs_spaces["image"] = spaces.Box(0, 255, (*self.image_size, 3), np.uint8)
+        self.observation_space = spaces.Dict(obs_spaces)
+        self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
+
+        self.task: Task = self.fixed_task or self.task_pool[0]
+        self.layout: Layout | None = None
+        self._buttons_on: dict[str, bool] = {}
+        self._prev_grip = np.zeros(3)
+        self._image_renderer: mujoco.Renderer | None = None
+        self._viewer = None
+
+    # ---- scene access -------------------------------------------------------------------
+
+    def _ids(self, m: mujoco.MjModel) -> None:
+        name2id = mujoco.mj_name2id
+        self._body = {n: name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in self.object_names}
+        self._joint_qpos = {}
+        for n in self.object_names:
+            if object_spec(n).graspable:
+                self._joint_qpos[n] = m.jnt_qposadr[name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"{n}:joint")]
+        self._geoms = {n: np.flatnonzero(m.geom_bodyid == self._body[n]) for n in self.object_names}
+        self._cap_body = {
+            n: name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{n}:cap") for n in self.object_names if object_spec(n).kind == "button"
+        }
+        self._light_geom = {n: name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{n}:light") for n in self._cap_body}
+        self._grip_site = name2id(m, mujoco.mjtObj.mjOBJ_SITE, "robot0:grip")
+        self._gripper_body = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot0:gripper_link")
+        self._finger_qpos = [
+            m.jnt_qposadr[name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"robot0:{s}_gripper_finger_joint")] for s in "lr"
+        ]
+        self._obj_body_ids = np.array([self._body[n] for n in self.object_names])
+
+    def _settle_robot(self) -> dict[str, np.ndarray]:
+        """Move the arm to its home pose above the table once; every reset restores this state."""
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        for name, value in _ROBOT_INIT_QPOS.items():
+            d.qpos[m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)]] = value
+        # Weld the gripper to the mocap body with no offset (as gymnasium-robotics' reset_mocap_welds).
+        for i in range(m.neq):
+            if m.eq_type[i] == mujoco.mjtEq.mjEQ_WELD:
+                m.eq_data[i, :7] = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
+        mujoco.mj_forward(m, d)
+        d.mocap_pos[0] = _GRIPPER_HOME_OFFSET + d.site_xpos[self._grip_site]
+        d.mocap_quat[0] = DOWN_QUAT
+        mujoco.mj_step(m, d, nstep=10 * N_SUBSTEPS)
+        return {"qpos": d.qpos.copy(), "qvel": d.qvel.copy(), "mocap_pos": d.mocap_pos.copy(), "ctrl": d.ctrl.copy()}
+
+    def pos(self, name: str) -> np.ndarray:
+        """World position of a scene object (a button's is its cap's)."""
+        body = self._cap_body.get(name, self._body[name])
+        return self.data.xpos[body]
+
+    def grip_pos(self) -> np.ndarray:
+        return self.data.site_xpos[self._grip_site]
+
+    def finger_width(self) -> float:
+        return float(self.data.qpos[self._finger_qpos[0]] + self.data.qpos[self._finger_qpos[1]])
+
+    def zone_xy(self, name: str) -> np.ndarray:
+        return np.asarray(self.suite.zones[name])
+
+    def button_on(self, name: str) -> bool:
+        return self._buttons_on.get(name, False)
+
+    def body_name(self, role: str) -> str:
+        """The scene object that plays ``role`` (``target`` / ``other``) in this episode."""
+        return self.layout.roles.get(role, role) if self.layout else role
+
+    # ---- observation ----------------------------------------------------------------------
+
+    def _state_layout(self) -> dict[str, slice]:
+        sizes = {"grip_pos": 3, "grip_quat": 4, "grip_vel": 3, "finger_width": 1}
+        sizes.update({f"{n}_pose": 7 for n in self.object_names})
+        sizes.update({f"{n}_on": 1 for n in self._cap_body})
+        sizes.update({f"{z}_pos": 3 for z in self.zone_names})
+        out, i = {}, 0
+        for key, size in sizes.items():
+            out[key] = slice(i, i + size)
+            i += size
+        return out
+
+    def _state(self) -> np.ndarray:
+        d = self.data
+        grip = d.site_xpos[self._grip_site]
+        vel = (grip - self._prev_grip) / (N_SUBSTEPS * self.model.opt.timestep)
+        parts = [grip, d.xquat[self._gripper_body], vel, [self.finger_width()]]
+        ids = self._obj_body_ids
+        parts.append(np.concatenate([d.xpos[ids], d.xquat[ids]], axis=1).ravel())
+        parts.append([float(self._buttons_on.get(n, False)) for n in self._cap_body])
+        parts.extend([*self.zone_xy(z), TABLE_TOP] for z in self.zone_names)
+        return np.concatenate([np.asarray(p, dtype=np.float64).ravel() for p in parts]).astype(np.float32)
+
+    def _image(self) -> np.ndarray:
+        if self._image_renderer is None:
+            h, w = self.render_size
+            self._image_renderer = mujoco.Renderer(self.model, h, w)
+        self._image_renderer.update_scene(self.data, camera=self.camera)
+        frame = self._image_renderer.render()
+        if frame.shape[:2] != self.image_size:
+            frame = cv2.resize(frame, self.image_size[::-1], interpolation=cv2.INTER_AREA)
+        return frame
+
+    def _obs(self) -> dict[str, Any]:
+        obs: dict[str, Any] = {"instruction": self.task.instruction}
+        if "state" in self.obs_mode:
+            obs["state"] = self._state()
+        if "pixels" in self.obs_mode:
+            obs["image"] = self._image()
+        return obs
+
+    def _info(self, success: bool) -> dict[str, Any]:
+        return {"is_success": success, "task_id": self.task.id, "task_index": self.task.index, "intent": self.task.intent}
+
+    # ---- reset / step -----------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        if options.get("task") is not None:
+            self.task = find_task(self.suite.name, options["task"])
+        elif self.fixed_task is not None:
+            self.task = self.fixed_task
+        else:
+            self.task = self.task_pool[int(self.np_random.integers(len(self.task_pool)))]
+        if options.get("init_state") is not None:
+            k = int(options["init_state"])
+            if k < 0:
+                raise ValueError(f"init_state must be >= 0, got {k}")
+            rng = np.random.default_rng([zlib.crc32(self.suite.name.encode()), self.task.index, k])
+        else:
+            rng = self.np_random
+        self.layout = sample_layout(self.task, rng)
+        self._place(self.layout)
+        self._prev_grip = self.grip_pos().copy()
+        return self._obs(), self._info(False)
+
+    def _place(self, layout: Layout) -> None:
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = self._home["qpos"]
+        d.qvel[:] = self._home["qvel"]
+        d.mocap_pos[:] = self._home["mocap_pos"]
+        d.mocap_quat[0] = DOWN_QUAT
+        d.ctrl[:] = self._home["ctrl"]
+        for name, xy in layout.xy.items():
+            spec = object_spec(name)
+            z = TABLE_TOP + spec.rest_height
+            if name in layout.stacked_on:
+                z += object_spec(layout.stacked_on[name]).top_height
+            if name in self._joint_qpos:
+                a = self._joint_qpos[name]
+                yaw = layout.yaw[name]
+                d.qpos[a : a + 7] = [xy[0], xy[1], z, np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)]
+            else:
+                m.body_pos[self._body[name]] = [xy[0], xy[1], TABLE_TOP]
+        # Objects not in this layout wait off the table, floating and without contacts, so that
+        # they cost the physics nothing.
+        for i, name in enumerate(self.object_names):
+            parked = name not in layout.xy
+            if name in self._joint_qpos:
+                m.body_gravcomp[self._body[name]] = 1.0 if parked else 0.0
+                m.geom_contype[self._geoms[name]] = 0 if parked else 1
+                m.geom_conaffinity[self._geoms[name]] = 0 if parked else 1
+            if parked:
+                if name in self._joint_qpos:
+                    a = self._joint_qpos[name]
+                    d.qpos[a : a + 7] = [0.95, -0.4 - 0.1 * i, 0.05, 1.0, 0.0, 0.0, 0.0]
+                else:
+                    m.body_pos[self._body[name]] = [0.95, -0.4 - 0.1 * i, 0.0]
+        self._buttons_on = {n: False for n in self._cap_body}
+        for n, g in self._light_geom.items():
+            m.geom_rgba[g] = [0.3, 0.3, 0.3, 1.0]
+        mujoco.mj_forward(m, d)
+
+    def step(self, action):
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (4,):
+            raise ValueError(f"action must have shape (4,) = [dx, dy, dz, gripper], got shape {action.shape}")
+        if not np.all(np.isfinite(action)):
+            raise ValueError(f"action must be finite, got {action}")
+        action = np.clip(action, -1.0, 1.0)
+        m, d = self.model, self.data
+        self._prev_grip = self.grip_pos().copy()
+        d.mocap_pos[0] = d.xpos[self._gripper_body] + action[:3] * MAX_DELTA
+        d.mocap_quat[0] = DOWN_QUAT
+        for i, adr in enumerate(self._finger_qpos):
+            d.ctrl[i] = d.qpos[adr] + action[3]
+        mujoco.mj_step(m, d, nstep=N_SUBSTEPS)
+        self._update_buttons()
+
+        done_steps = [conditions.step_done(self, s.verb, b) for s, b in self._bound_steps()]
+        success = all(done_steps)
+        if self.reward_type == "sparse":
+            reward = float(success)
+        else:
+            reward = float(sum(done_steps))
+            if not success:
+                i = done_steps.index(False)
+                s, b = self._bound_steps()[i]
+                reward -= conditions.step_distance(self, s.verb, b)
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(), reward, success, False, self._info(success)
+
+    def _bound_steps(self):
+        return [
+            (s, type(b)(self.body_name(b.object), b.destination and self.body_name(b.destination)))
+            for s, b in zip(self.task.steps, self.task.bindings, strict=True)
+        ]
+
+    def bound_steps(self):
+        """The task's steps with the scene objects they act on in this episode."""
+        return self._bound_steps()
+
+    def _update_buttons(self) -> None:
+        for name, cap in self._cap_body.items():
+            travel = object_spec(name).dims["travel"]
+            depth = self.model.body_pos[cap][2] + self.model.body_pos[self._body[name]][2] - self.data.xpos[cap][2]
+            if not self._buttons_on[name] and depth > 0.7 * travel:
+                self._buttons_on[name] = True
+                self.model.geom_rgba[self._light_geom[name]] = [0.2, 1.0, 0.2, 1.0]
+
+    # ---- rendering ------------------------------------------------------------------------
+
+    def render(self):
+        if self.render_mode == "rgb_array":
+            if self._image_renderer is None:
+                h, w = self.render_size
+                self._image_renderer = mujoco.Renderer(self.model, h, w)
+            self._image_renderer.update_scene(self.data, camera=self.camera)
+            return self._image_renderer.render()
+        if self.render_mode == "human":
+            if self._viewer is None:
+                from gymnasium.envs.mujoco.mujoco_rendering import MujocoRenderer
+
+                self._viewer = MujocoRenderer(self.model, self.data, camera_name=self.camera)
+            return self._viewer.render("human")
+        return None
+
+    def close(self):
+        if self._image_renderer is not None:
+            self._image_renderer.close()
+            self._image_renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None

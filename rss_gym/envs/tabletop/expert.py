@@ -1,0 +1,191 @@
+"""Scripted experts for the Tabletop suites: closed-loop skills over privileged simulator state."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from rss_gym.envs.tabletop import conditions
+from rss_gym.envs.tabletop.env import MAX_DELTA, TabletopEnv
+from rss_gym.envs.tabletop.scene import TABLE_TOP, object_spec
+
+OPEN, CLOSE, HOLD = 1.0, -1.0, 0.0
+LIFT_Z = TABLE_TOP + 0.2
+SAFE_Z = TABLE_TOP + 0.09
+
+
+def _move(grip: np.ndarray, target: np.ndarray, gripper: float, gain: float = 1.0) -> np.ndarray:
+    delta = np.clip((target - grip) / MAX_DELTA * gain, -1.0, 1.0)
+    return np.array([*delta, gripper])
+
+
+class _PickPlace:
+    """Grasp ``obj`` from above, carry it at lift height, lower it onto ``dest`` and let go."""
+
+    def __init__(self, env: TabletopEnv, obj: str, dest: str):
+        self.env, self.obj, self.dest = env, obj, dest
+        self.phase, self.count = "approach", 0
+        spec, dspec = object_spec(obj), object_spec(dest)
+        self.release_above = spec.rest_height + (dspec.top_height if dspec.graspable else 0.006) + 0.012
+        if dspec.kind == "plate":
+            self.release_above = spec.rest_height + dspec.top_height + 0.012
+
+    def act(self) -> np.ndarray:
+        e = self.env
+        grip, obj, dest = e.grip_pos(), e.pos(self.obj), e.pos(self.dest)
+        if self.phase == "approach":
+            target = obj + [0.0, 0.0, 0.08]
+            if np.linalg.norm((target - grip)[:2]) < 0.008 and abs(target[2] - grip[2]) < 0.02:
+                self.phase = "descend"
+            return _move(grip, target, OPEN)
+        if self.phase == "descend":
+            target = obj.copy()
+            if np.linalg.norm((obj - grip)[:2]) > 0.02:
+                self.phase = "approach"
+            elif abs(obj[2] - grip[2]) < 0.006:
+                self.phase, self.count = "grasp", 0
+            return _move(grip, target, OPEN)
+        if self.phase == "grasp":
+            self.count += 1
+            if self.count >= 4:
+                self.phase = "lift"
+            return _move(grip, obj, CLOSE)
+        if np.linalg.norm(obj - grip) > 0.04 and self.phase in ("lift", "carry", "lower"):
+            self.phase = "approach"  # dropped it: start over
+            return _move(grip, grip + [0.0, 0.0, 0.05], OPEN)
+        if self.phase == "lift":
+            target = np.array([grip[0], grip[1], LIFT_Z])
+            if grip[2] > LIFT_Z - 0.02:
+                self.phase = "carry"
+            return _move(grip, target, CLOSE)
+        held = grip - obj  # where the object sits in the hand; aim the object, not the hand
+        if self.phase == "carry":
+            target = np.array([dest[0] + held[0], dest[1] + held[1], LIFT_Z])
+            if np.linalg.norm((target - grip)[:2]) < 0.006:
+                self.phase, self.count = "lower", 0
+            return _move(grip, target, CLOSE)
+        if self.phase == "lower":
+            self.count += 1
+            goal_z = dest[2] + self.release_above
+            target = np.array([dest[0] + held[0], dest[1] + held[1], goal_z + held[2]])
+            if abs(goal_z - obj[2]) < 0.006 or self.count > 25:
+                self.phase, self.count = "release", 0
+            return _move(grip, target, CLOSE)
+        if self.phase == "release":
+            self.count += 1
+            if self.count >= 3:
+                self.phase = "retreat"
+            return _move(grip, grip, OPEN)
+        return _move(grip, np.array([grip[0], grip[1], LIFT_Z]), OPEN)  # retreat
+
+
+class _Press:
+    """Press a button from above with the closed gripper."""
+
+    def __init__(self, env: TabletopEnv, button: str):
+        self.env, self.button, self.phase = env, button, "approach"
+
+    def act(self) -> np.ndarray:
+        e = self.env
+        grip, cap = e.grip_pos(), e.pos(self.button)
+        if e.button_on(self.button):
+            return _move(grip, np.array([grip[0], grip[1], LIFT_Z]), CLOSE)
+        if self.phase == "approach":
+            target = cap + [0.0, 0.0, 0.08]
+            if np.linalg.norm((target - grip)[:2]) < 0.008 and abs(target[2] - grip[2]) < 0.02:
+                self.phase = "press"
+            return _move(grip, target, CLOSE)
+        return _move(grip, cap + [0.0, 0.0, -0.03], CLOSE, gain=0.6)
+
+
+class _Push:
+    """Push ``obj`` along the table into ``zone`` with the closed gripper, re-aligning as needed."""
+
+    STANDOFF = 0.05
+
+    def __init__(self, env: TabletopEnv, obj: str, zone: str):
+        self.env, self.obj, self.zone, self.phase = env, obj, zone, "up"
+
+    def act(self) -> np.ndarray:
+        e = self.env
+        grip, obj = e.grip_pos(), e.pos(self.obj)
+        goal = e.zone_xy(self.zone)
+        to_goal = goal - obj[:2]
+        dist = np.linalg.norm(to_goal)
+        if dist < 0.012:
+            return _move(grip, np.array([grip[0], grip[1], SAFE_Z]), CLOSE)
+        u = to_goal / dist
+        push_z = TABLE_TOP + 0.02
+        behind = np.array([*(obj[:2] - u * self.STANDOFF), push_z])
+        if self.phase == "up":
+            if grip[2] > SAFE_Z - 0.015:
+                self.phase = "over"
+            return _move(grip, np.array([grip[0], grip[1], SAFE_Z]), CLOSE)
+        if self.phase == "over":
+            target = np.array([behind[0], behind[1], SAFE_Z])
+            if np.linalg.norm((target - grip)[:2]) < 0.008:
+                self.phase = "down"
+            return _move(grip, target, CLOSE)
+        if self.phase == "down":
+            if np.linalg.norm((behind - grip)[:2]) > 0.02:
+                self.phase = "up"
+            elif abs(grip[2] - push_z) < 0.008:
+                self.phase = "push"
+            return _move(grip, behind, CLOSE)
+        # push: stay on the line through the object towards the goal, behind the object
+        rel = grip[:2] - obj[:2]
+        lateral = abs(rel[0] * u[1] - rel[1] * u[0])
+        along = -(rel @ u)
+        if lateral > 0.015 or along < 0.02:
+            self.phase = "up"
+            return _move(grip, np.array([grip[0], grip[1], SAFE_Z]), CLOSE)
+        step = min(dist, 0.03)
+        target = np.array([*(obj[:2] - u * (self.STANDOFF - 0.025) + u * step), push_z])
+        return _move(grip, target, CLOSE, gain=0.7)
+
+
+class TabletopExpert:
+    """A scripted expert for a Tabletop env: ``reset()``, then ``act(obs) -> action`` each step.
+
+    It reads the simulator state of the env it was made for (as LIBERO's and Meta-World's
+    scripted policies do), works through the task's steps in order, and adds Gaussian action
+    noise of scale ``noise`` to the motion for diverse demonstrations.
+    """
+
+    def __init__(self, env: TabletopEnv, noise: float = 0.0, seed: int | None = None):
+        self.env, self.noise = env, float(noise)
+        self.rng = np.random.default_rng(seed)
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        self._step_index, self._skill, self._retreating = -1, None, False
+
+    def _make_skill(self, verb: str, b):
+        if verb in ("put", "pick_place", "stack"):
+            return _PickPlace(self.env, b.object, b.destination)
+        if verb == "push":
+            return _Push(self.env, b.object, b.destination)
+        if verb == "press":
+            return _Press(self.env, b.object)
+        raise ValueError(f"no expert skill for verb {verb!r}")
+
+    def act(self, obs=None) -> np.ndarray:
+        steps = self.env.bound_steps()
+        todo = [i for i, (s, b) in enumerate(steps) if not conditions.step_done(self.env, s.verb, b)]
+        if not todo:
+            return np.array([0.0, 0.0, 0.0, OPEN], dtype=np.float32)
+        i = todo[0]
+        if i != self._step_index:
+            # Between steps, first lift the hand (as it is: opening it could knock things) clear of what the last step left behind.
+            self._retreating = self._step_index >= 0
+            self._step_index, self._skill = i, self._make_skill(steps[i][0].verb, steps[i][1])
+        grip = self.env.grip_pos()
+        if self._retreating and grip[2] < LIFT_Z - 0.02:
+            action = _move(grip, np.array([grip[0], grip[1], LIFT_Z]), HOLD)
+        else:
+            self._retreating = False
+            action = self._skill.act()
+        if self.noise > 0:
+            action[:3] += self.rng.normal(0.0, self.noise, 3)
+        return np.clip(action, -1.0, 1.0).astype(np.float32)

@@ -1,0 +1,20 @@
+"""``rss_gym.expert(env)``: the scripted expert of any rss-gym env."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+
+def expert(env: gym.Env, noise: float = 0.0, seed: int | None = None):
+    """A scripted expert for ``env`` (wrapped or not), with ``.reset()`` and ``.act(obs) -> action``.
+
+    ``noise`` adds Gaussian noise of that scale to the expert's motion commands, for diverse
+    demonstrations; ``seed`` seeds it.
+    """
+    from rss_gym.envs.tabletop.env import TabletopEnv
+    from rss_gym.envs.tabletop.expert import TabletopExpert
+
+    base = env.unwrapped
+    if isinstance(base, TabletopEnv):
+        return TabletopExpert(base, noise=noise, seed=seed)
+    raise TypeError(f"no scripted expert for {type(base).__name__}; experts exist for: TabletopEnv")

@@ -1,0 +1,1 @@
+"""rss_gym.wrappers: Gymnasium wrappers and policy wrappers (InstructionNoise, ResidualSteering)."""
