@@ -13,16 +13,17 @@ from gymnasium import spaces
 
 from rss_gym.envs.tabletop import conditions
 from rss_gym.envs.tabletop.layout import Layout, sample_layout
-from rss_gym.envs.tabletop.scene import TABLE_TOP, object_spec, scene_xml
+from rss_gym.envs.tabletop.scene import TABLE_TOP, catalogue, object_spec, scene_xml
 from rss_gym.instruction_space import instruction_space
-from rss_gym.tasks import Task, find_task, suite as get_suite
+from rss_gym.tasks import Task, find_task
+from rss_gym.tasks import suite as get_suite
 
 OBS_MODES = ("state", "pixels", "state+pixels")
 REWARD_TYPES = ("sparse", "dense")
 SPLITS = ("all", "train", "heldout")
 CAMERAS = ("agentview", "sideview")  # agentview faces the robot from across the table, as LIBERO's
 
-N_SUBSTEPS = 20  # physics steps of 2 ms per env step: 25 Hz control, as gymnasium-robotics Fetch
+N_SUBSTEPS = 10  # physics steps of 4 ms per env step: 25 Hz control, as gymnasium-robotics Fetch
 MAX_DELTA = 0.05  # metres of end-effector motion per unit of action, as Fetch
 DOWN_QUAT = np.array([1.0, 0.0, 1.0, 0.0]) / np.sqrt(2.0)  # gripper pointing down
 _ROBOT_INIT_QPOS = {"robot0:slide0": 0.405, "robot0:slide1": 0.48, "robot0:slide2": 0.0}
@@ -116,7 +117,9 @@ class TabletopEnv(gym.Env):
                 self._joint_qpos[n] = m.jnt_qposadr[name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"{n}:joint")]
         self._geoms = {n: np.flatnonzero(m.geom_bodyid == self._body[n]) for n in self.object_names}
         self._cap_body = {
-            n: name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{n}:cap") for n in self.object_names if object_spec(n).kind == "button"
+            n: name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"{n}:cap")
+            for n in self.object_names
+            if object_spec(n).kind == "button"
         }
         self._light_geom = {n: name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{n}:light") for n in self._cap_body}
         self._grip_site = name2id(m, mujoco.mjtObj.mjOBJ_SITE, "robot0:grip")
@@ -206,7 +209,12 @@ class TabletopEnv(gym.Env):
         return obs
 
     def _info(self, success: bool) -> dict[str, Any]:
-        return {"is_success": success, "task_id": self.task.id, "task_index": self.task.index, "intent": self.task.intent}
+        return {
+            "is_success": success,
+            "task_id": self.task.id,
+            "task_index": self.task.index,
+            "intent": self.task.intent,
+        }
 
     # ---- reset / step -----------------------------------------------------------------------
 
@@ -252,8 +260,10 @@ class TabletopEnv(gym.Env):
                 m.body_pos[self._body[name]] = [xy[0], xy[1], TABLE_TOP]
         # Objects not in this layout wait off the table, floating and without contacts, so that
         # they cost the physics nothing.
+        park = catalogue()["park"]
         for i, name in enumerate(self.object_names):
             parked = name not in layout.xy
+            park_xy = [park["x"], park["y0"] - i * park["dy"]]
             if name in self._joint_qpos:
                 m.body_gravcomp[self._body[name]] = 1.0 if parked else 0.0
                 m.geom_contype[self._geoms[name]] = 0 if parked else 1
@@ -261,11 +271,11 @@ class TabletopEnv(gym.Env):
             if parked:
                 if name in self._joint_qpos:
                     a = self._joint_qpos[name]
-                    d.qpos[a : a + 7] = [0.95, -0.4 - 0.1 * i, 0.05, 1.0, 0.0, 0.0, 0.0]
+                    d.qpos[a : a + 7] = [*park_xy, 0.05, 1.0, 0.0, 0.0, 0.0]
                 else:
-                    m.body_pos[self._body[name]] = [0.95, -0.4 - 0.1 * i, 0.0]
+                    m.body_pos[self._body[name]] = [*park_xy, 0.0]
         self._buttons_on = {n: False for n in self._cap_body}
-        for n, g in self._light_geom.items():
+        for g in self._light_geom.values():
             m.geom_rgba[g] = [0.3, 0.3, 0.3, 1.0]
         mujoco.mj_forward(m, d)
 

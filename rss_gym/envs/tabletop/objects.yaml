@@ -39,5 +39,5 @@ kinds:
   basket: {half_size: 0.085, wall_height: 0.045, wall_thickness: 0.008}
   button: {half_size: 0.03, base_height: 0.015, cap_radius: 0.02, cap_height: 0.012, travel: 0.012}
 
-# Where objects that are not in an episode's scene wait, off the table, resting on the floor.
+# Where objects that are not in an episode's scene wait, off the table (floating, without contacts).
 park: {x: 0.95, y0: -0.4, dy: 0.1}

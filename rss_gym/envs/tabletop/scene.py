@@ -73,6 +73,7 @@ def catalogue() -> dict:
     return yaml.safe_load(text)
 
 
+@cache
 def object_spec(name: str) -> ObjectSpec:
     cat = catalogue()
     if name not in cat["objects"]:
@@ -136,12 +137,8 @@ def _object_xml(spec: ObjectSpec, pos: tuple[float, float, float]) -> str:
     if spec.kind == "basket":
         s, h, t = d["half_size"], d["wall_height"], d["wall_thickness"]
         walls = [
-            f'<geom type="box" size="{t / 2} {s} {h / 2}" pos="{sx * s} 0 {h / 2}" rgba="{rgba}"/>'
-            for sx in (-1, 1)
-        ] + [
-            f'<geom type="box" size="{s} {t / 2} {h / 2}" pos="0 {sy * s} {h / 2}" rgba="{rgba}"/>'
-            for sy in (-1, 1)
-        ]
+            f'<geom type="box" size="{t / 2} {s} {h / 2}" pos="{sx * s} 0 {h / 2}" rgba="{rgba}"/>' for sx in (-1, 1)
+        ] + [f'<geom type="box" size="{s} {t / 2} {h / 2}" pos="0 {sy * s} {h / 2}" rgba="{rgba}"/>' for sy in (-1, 1)]
         floor = f'<geom name="{n}" type="box" size="{s} {s} 0.003" pos="0 0 0.003" rgba="{rgba}"/>'
         return f'<body name="{n}" pos="{x} {y} {z}">{floor}{"".join(walls)}</body>'
     if spec.kind == "button":
@@ -169,9 +166,7 @@ def scene_xml(object_names: list[str], zones: dict[str, tuple[float, float]]) ->
         spec = object_spec(name)
         pos = (park["x"], park["y0"] - i * park["dy"], 0.05)
         bodies.append(_object_xml(spec, pos))
-    excludes = [
-        f'<exclude body1="{n}" body2="{n}:cap"/>' for n in object_names if object_spec(n).kind == "button"
-    ]
+    excludes = [f'<exclude body1="{n}" body2="{n}:cap"/>' for n in object_names if object_spec(n).kind == "button"]
     zone_geoms = [
         f'<geom name="zone:{zname}" type="cylinder" size="0.06 0.0005" pos="{x} {y} {TABLE_TOP + 0.0005}" '
         f'rgba="0.95 0.9 0.3 0.6" contype="0" conaffinity="0"/>'
@@ -182,7 +177,7 @@ def scene_xml(object_names: list[str], zones: dict[str, tuple[float, float]]) ->
     return f"""<mujoco model="tabletop">
   <compiler angle="radian" coordinate="local" meshdir="{assets / "stls" / "fetch"}"
             texturedir="{assets / "textures"}"/>
-  <option timestep="0.002"><flag warmstart="enable"/></option>
+  <option timestep="0.004"><flag warmstart="enable"/></option>
   <size njmax="2000" nconmax="500"/>
   <visual><global offwidth="640" offheight="640"/><quality shadowsize="1024"/></visual>
   <include file="{assets / "fetch" / "shared.xml"}"/>

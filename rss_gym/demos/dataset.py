@@ -1,0 +1,59 @@
+"""A torch Dataset over demonstration files: (observation, action chunk, instruction) samples."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from rss_gym.demos.hdf5 import read_demos
+
+
+class DemoDataset:
+    """Every step of every demo in ``path`` as a sample ready for torch.
+
+    A sample is ``{"state": float32 tensor, ["image": uint8 tensor HxWx3], "actions": (H, 4)
+    float32 tensor of the next ``action_horizon`` actions (the last one repeated past the end),
+    "instruction": str, "task_index": int}``; torch's default collate batches it, with the
+    instructions as a list of strings.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        split: str | None = None,
+        obs_keys: tuple[str, ...] = ("state",),
+        action_horizon: int = 1,
+        tasks: set[int] | None = None,
+    ):
+        if action_horizon < 1:
+            raise ValueError(f"action_horizon must be >= 1, got {action_horizon}")
+        self.demos = [d for d in read_demos(path, split, obs_keys) if tasks is None or d.task_index in tasks]
+        if not self.demos:
+            raise ValueError(f"no demos in {path} for split={split!r}, tasks={tasks}")
+        self.obs_keys, self.horizon = obs_keys, action_horizon
+        self.index = np.array([(i, t) for i, d in enumerate(self.demos) for t in range(len(d.actions))])
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def __getitem__(self, i: int) -> dict:
+        import torch
+
+        d_i, t = self.index[i]
+        demo = self.demos[d_i]
+        steps = np.minimum(np.arange(t, t + self.horizon), len(demo.actions) - 1)
+        sample = {k: torch.as_tensor(demo.obs[k][t]) for k in self.obs_keys}
+        sample["actions"] = torch.as_tensor(demo.actions[steps])
+        sample["instruction"] = demo.instruction
+        sample["task_index"] = demo.task_index
+        return sample
+
+
+def demo_loader(path: str | Path, batch_size: int = 256, shuffle: bool = True, seed: int = 0, **dataset_kwargs):
+    """A ``torch.utils.data.DataLoader`` over :class:`DemoDataset` (seeded shuffling)."""
+    import torch
+
+    ds = DemoDataset(path, **dataset_kwargs)
+    gen = torch.Generator().manual_seed(seed)
+    return torch.utils.data.DataLoader(ds, batch_size=batch_size, shuffle=shuffle, generator=gen)

@@ -1,0 +1,122 @@
+"""One scripted-expert episode in a Tabletop env, and running many of them on all cores."""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import zlib
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+#: Demonstrations start from these fixed initial states on; evaluations use the ones below.
+DEMO_INIT_OFFSET = 1000
+
+
+@dataclass(frozen=True)
+class EpisodeJob:
+    """What to roll out: a suite's task from its ``init_state``-th fixed initial state."""
+
+    suite: str
+    task: int
+    init_state: int
+    noise: float = 0.0
+    seed: int = 0
+    obs_mode: str = "state"
+    image_size: int = 128
+    record: bool = True
+    frames: bool = False
+    frame_size: int = 256
+
+
+@dataclass
+class Episode:
+    job: EpisodeJob
+    instruction: str
+    task_id: str
+    success: bool
+    length: int
+    obs: dict[str, np.ndarray] = field(default_factory=dict)
+    actions: np.ndarray | None = None
+    rewards: np.ndarray | None = None
+    dones: np.ndarray | None = None
+    frames: list[np.ndarray] = field(default_factory=list)
+
+
+_ENVS: dict[tuple, object] = {}
+
+
+def _env(job: EpisodeJob):
+    import gymnasium as gym
+
+    import rss_gym  # noqa: F401  (registers the envs in worker processes)
+    from rss_gym.tasks import suite
+
+    key = (job.suite, job.obs_mode, job.image_size, job.frames, job.frame_size)
+    if key not in _ENVS:
+        _ENVS[key] = gym.make(
+            suite(job.suite).env_id,
+            obs_mode=job.obs_mode,
+            image_size=job.image_size,
+            render_mode="rgb_array" if job.frames else None,
+            render_size=(job.frame_size, job.frame_size),
+        )
+    return _ENVS[key]
+
+
+def run_expert_episode(job: EpisodeJob) -> Episode:
+    """Roll the suite's scripted expert out once; deterministic in ``job``."""
+    from rss_gym.expert import expert
+
+    env = _env(job)
+    noise_seed = zlib.crc32(f"{job.suite}/{job.task}/{job.init_state}/{job.seed}".encode())
+    obs, info = env.reset(seed=job.seed, options={"task": job.task, "init_state": job.init_state})
+    policy = expert(env, noise=job.noise, seed=noise_seed)
+    keys = [k for k in obs if k != "instruction"]
+    obs_log: dict[str, list] = {k: [] for k in keys}
+    actions, rewards, dones, frames = [], [], [], []
+    if job.frames:
+        frames.append(env.render())
+    success, length = False, 0
+    while True:
+        action = policy.act(obs)
+        if job.record:
+            for k in keys:
+                obs_log[k].append(obs[k])
+        obs, reward, terminated, truncated, info = env.step(action)
+        length += 1
+        if job.record:
+            actions.append(action)
+            rewards.append(reward)
+            dones.append(terminated or truncated)
+        if job.frames:
+            frames.append(env.render())
+        if terminated or truncated:
+            success = bool(info["is_success"])
+            break
+    ep = Episode(job, obs["instruction"], info["task_id"], success, length, frames=frames)
+    if job.record:
+        ep.obs = {k: np.asarray(v) for k, v in obs_log.items()}
+        ep.actions = np.asarray(actions, dtype=np.float32)
+        ep.rewards = np.asarray(rewards, dtype=np.float32)
+        ep.dones = np.asarray(dones, dtype=bool)
+    return ep
+
+
+def default_workers() -> int:
+    return max(1, min(os.cpu_count() or 1, 8))
+
+
+def run_many(
+    fn: Callable[[EpisodeJob], Episode], jobs: Iterable[EpisodeJob], workers: int | None = None
+) -> Iterator[Episode]:
+    """``fn`` over ``jobs`` on ``workers`` processes, yielding results in job order."""
+    jobs = list(jobs)
+    workers = default_workers() if workers is None else workers
+    if workers <= 1 or len(jobs) <= 1:
+        yield from map(fn, jobs)
+        return
+    ctx = mp.get_context("spawn")  # MuJoCo's GL contexts do not survive fork
+    with ctx.Pool(workers) as pool:
+        yield from pool.imap(fn, jobs, chunksize=1)

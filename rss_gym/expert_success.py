@@ -1,0 +1,64 @@
+"""Measuring the scripted experts' success rate per task, as the README's env table reports it."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from tqdm import tqdm
+
+from rss_gym.demos.rollout import EpisodeJob, run_expert_episode, run_many
+from rss_gym.tasks import suite as get_suite
+
+
+@dataclass(frozen=True)
+class TaskSuccess:
+    suite: str
+    task_id: str
+    instruction: str
+    successes: int
+    episodes: int
+    mean_length: float
+
+    @property
+    def rate(self) -> float:
+        return self.successes / self.episodes
+
+
+def expert_success(
+    suites: Sequence[str], episodes: int = 50, noise: float = 0.0, workers: int | None = None, progress: bool = True
+) -> list[TaskSuccess]:
+    """Success of each suite's expert on each task, over fixed initial states 0..episodes-1."""
+    jobs = [
+        EpisodeJob(s, t.index, k, noise=noise, record=False)
+        for s in suites
+        for t in get_suite(s).tasks
+        for k in range(episodes)
+    ]
+    results: dict[tuple[str, int], list] = {}
+    for ep in tqdm(run_many(run_expert_episode, jobs, workers), total=len(jobs), disable=not progress, desc="experts"):
+        results.setdefault((ep.job.suite, ep.job.task), []).append(ep)
+    out = []
+    for (s, t), eps in results.items():
+        task = get_suite(s).tasks[t]
+        out.append(
+            TaskSuccess(
+                s,
+                task.id,
+                task.instruction,
+                sum(e.success for e in eps),
+                len(eps),
+                sum(e.length for e in eps) / len(eps),
+            )
+        )
+    return out
+
+
+def success_table(rows: list[TaskSuccess]) -> str:
+    """A markdown table of per-task expert success."""
+    lines = ["| task | instruction | expert success | mean steps |", "|---|---|---|---|"]
+    for r in rows:
+        lines.append(
+            f"| {r.task_id} | {r.instruction} | {r.successes}/{r.episodes} ({100 * r.rate:.0f}%) | {r.mean_length:.0f} |"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,52 @@
+import h5py
+import numpy as np
+import torch
+from click.testing import CliRunner
+
+from rss_gym.cli import main
+from rss_gym.demos import DemoDataset, collect_demos, demo_loader, read_demos
+
+
+def test_collect_cli_writes_robomimic_layout(tmp_path):
+    out = tmp_path / "demos.hdf5"
+    result = CliRunner().invoke(
+        main, ["collect", "--suite", "goal", "--episodes-per-task", "2", "--tasks", "0,7,8", "--out", str(out)]
+    )
+    assert result.exit_code == 0, result.output
+    assert str(out) in result.output
+    with h5py.File(out) as f:
+        assert sorted(f["data"].keys()) == [f"demo_{i}" for i in range(6)]
+        g = f["data/demo_0"]
+        n = g.attrs["num_samples"]
+        assert g["obs/state"].shape == (n, 60) and g["actions"].shape == (n, 4)
+        assert g["rewards"].shape == (n,) and g["dones"][-1] and not g["dones"][:-1].any()
+        assert g["rewards"][-1] == 1.0
+        assert g.attrs["instruction"] == "put the red cube on the plate" and g.attrs["task_id"] == "goal_00"
+        assert f["data"].attrs["total"] == sum(f["data"][k].attrs["num_samples"] for k in f["data"])
+        assert len(f["mask/heldout"]) == 2 and len(f["mask/train"]) == 4
+
+
+def test_collection_is_deterministic_across_worker_counts(tmp_path):
+    a = collect_demos("spatial", tmp_path / "a.hdf5", 2, tasks=[1, 4], workers=1, progress=False)
+    b = collect_demos("spatial", tmp_path / "b.hdf5", 2, tasks=[1, 4], workers=2, progress=False)
+    assert a["demos"] == b["demos"] == 4
+    da, db = read_demos(tmp_path / "a.hdf5"), read_demos(tmp_path / "b.hdf5")
+    for x, y in zip(da, db, strict=True):
+        assert x.instruction == y.instruction
+        np.testing.assert_array_equal(x.actions, y.actions)
+        np.testing.assert_array_equal(x.obs["state"], y.obs["state"])
+
+
+def test_loader_yields_torch_batches(tmp_path):
+    path = tmp_path / "d.hdf5"
+    collect_demos("object", path, 1, tasks=[0, 4], workers=1, progress=False)
+    ds = DemoDataset(path, action_horizon=5)
+    sample = ds[len(ds) - 1]
+    assert sample["actions"].shape == (5, 4)
+    assert torch.equal(sample["actions"][0], sample["actions"][-1])  # padded with the last action
+    batch = next(iter(demo_loader(path, batch_size=16, action_horizon=5)))
+    assert batch["state"].shape == (16, 88) and batch["state"].dtype == torch.float32
+    assert batch["actions"].shape == (16, 5, 4)
+    assert isinstance(batch["instruction"], list) and len(batch["instruction"]) == 16
+    heldout = DemoDataset(path, split="heldout")
+    assert {d.task_index for d in heldout.demos} == {4}
