@@ -37,8 +37,14 @@ def render_intent(intent: Intent) -> str:
         return g["step_joiner"].join(render_intent(s) for s in intent.steps)
     if intent.verb not in g["verbs"]:
         raise ValueError(f"unknown verb {intent.verb!r}; valid verbs: {sorted(g['verbs'])}")
-    return g["verbs"][intent.verb].format(
+    prep = intent.preposition or ""
+    if prep and prep not in g["prepositions"]:
+        raise ValueError(f"unknown preposition {prep!r}; valid prepositions: {sorted(g['prepositions'])}")
+    template = g["verbs"][intent.verb]
+    if intent.destination is not None and "{destination}" not in template:
+        template += " {preposition} the {destination}"
+    return template.format(
         object=render_object(intent.object) if intent.object else "",
         destination=render_object(intent.destination) if intent.destination else "",
-        preposition=intent.preposition or "",
+        preposition=g["prepositions"].get(prep, ""),
     )

@@ -1,0 +1,27 @@
+# QWERTY neighbours of each key, for keyboard typos.
+q: wa
+w: qeas
+e: wrsd
+r: etdf
+t: ryfg
+y: tugh
+u: yihj
+i: uojk
+o: ipkl
+p: ol
+a: qwsz
+s: awedxz
+d: serfcx
+f: drtgvc
+g: ftyhbv
+h: gyujnb
+j: huikmn
+k: jiolm
+l: kop
+z: asx
+x: zsdc
+c: xdfv
+v: cfgb
+b: vghn
+n: bhjm
+m: njk

@@ -1,0 +1,156 @@
+"""The perturbation registry and ``perturb()``: apply a perturbation, or a composition, to a text."""
+
+from __future__ import annotations
+
+import inspect
+import unicodedata
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from rss_gym.instruction_space import INSTRUCTION_CHARSET, INSTRUCTION_MAX_LENGTH
+from rss_gym.tasks.intent import Intent
+
+CATEGORIES = ("destructive", "obfuscated", "ood", "noise")
+DRAWS = ("episode", "step")
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """A named instruction perturbation and what it is.
+
+    ``fn(text, rng, context, **params) -> str``; ``context`` holds what is known beyond the text
+    (the task's ``intent``, ``distractors`` in the scene). ``draw`` says whether an env wrapper
+    draws it once per episode or anew each step. ``task_split``, for the out-of-distribution
+    entries, is the task split the env must sample from.
+    """
+
+    name: str
+    fn: Callable[..., str]
+    category: str
+    preserves_meaning: bool
+    draw: str
+    description: str
+    defaults: dict[str, Any] = field(default_factory=dict)
+    task_split: str | None = None
+
+
+@dataclass(frozen=True)
+class Context:
+    intent: Intent | None = None
+    distractors: tuple[str, ...] = ()
+
+
+PERTURBATIONS: dict[str, Perturbation] = {}
+
+
+def register(
+    name: str,
+    *,
+    category: str,
+    preserves_meaning: bool,
+    draw: str = "episode",
+    task_split: str | None = None,
+    **defaults: Any,
+):
+    """Decorator adding a perturbation function to :data:`PERTURBATIONS`."""
+    if category not in CATEGORIES:
+        raise ValueError(f"unknown category {category!r}; valid categories: {list(CATEGORIES)}")
+    if draw not in DRAWS:
+        raise ValueError(f"unknown draw {draw!r}; valid draws: {list(DRAWS)}")
+
+    def deco(fn):
+        doc = (fn.__doc__ or "").strip().splitlines()
+        PERTURBATIONS[name] = Perturbation(
+            name, fn, category, preserves_meaning, draw, doc[0] if doc else "", defaults, task_split
+        )
+        return fn
+
+    return deco
+
+
+def sanitize(text: str, charset: str = INSTRUCTION_CHARSET, max_length: int = INSTRUCTION_MAX_LENGTH) -> str:
+    """``text`` folded to ASCII, whitespace collapsed, cut to the charset and to ``max_length``."""
+    text = unicodedata.normalize("NFKD", str(text))
+    allowed = set(charset)
+    out = " ".join("".join(c if c in allowed else (" " if c.isspace() else "") for c in text).split())
+    return out[:max_length].rstrip() if len(out) > max_length else out
+
+
+def _value(raw: str) -> Any:
+    low = raw.lower()
+    if low in ("true", "false"):
+        return low == "true"
+    for cast in (int, float):
+        try:
+            return cast(raw)
+        except ValueError:
+            pass
+    return raw
+
+
+def parse_spec(spec: str) -> list[tuple[str, dict[str, Any]]]:
+    """``"r1+mask:p=0.2"`` -> ``[("r1", {}), ("mask", {"p": 0.2})]``."""
+    steps = []
+    for part in spec.split("+"):
+        name, _, args = part.strip().partition(":")
+        params = {}
+        for kv in filter(None, args.split(",")):
+            key, eq, val = kv.partition("=")
+            if not eq:
+                raise ValueError(f"bad parameter {kv!r} in {spec!r}; write name:key=value,key=value")
+            params[key.strip()] = _value(val.strip())
+        if name not in PERTURBATIONS:
+            raise ValueError(f"unknown perturbation {name!r}; valid perturbations: {sorted(PERTURBATIONS)}")
+        steps.append((name, params))
+    if not steps:
+        raise ValueError("empty perturbation spec")
+    return steps
+
+
+def resolve(spec: str, params: dict[str, Any] | None = None) -> list[tuple[Perturbation, dict[str, Any]]]:
+    """The perturbations of a spec, each with its parameters (``params`` go to a single one)."""
+    steps = parse_spec(spec)
+    if params:
+        if len(steps) > 1:
+            raise ValueError(f"give a composition's parameters inline, e.g. 'r1+mask:p=0.2', not as keywords: {params}")
+        steps[0][1].update(params)
+    out = []
+    for name, p in steps:
+        entry = PERTURBATIONS[name]
+        accepted = set(inspect.signature(entry.fn).parameters) - {"text", "rng", "context"}
+        unknown = set(p) - accepted
+        if unknown:
+            raise ValueError(f"{name} takes no parameter {sorted(unknown)}; its parameters: {sorted(accepted)}")
+        out.append((entry, {**entry.defaults, **p}))
+    return out
+
+
+def perturb(
+    name: str,
+    text: str,
+    *,
+    seed: int | np.random.Generator | None,
+    intent: Intent | None = None,
+    distractors: tuple[str, ...] | list[str] = (),
+    charset: str = INSTRUCTION_CHARSET,
+    max_length: int = INSTRUCTION_MAX_LENGTH,
+    **params: Any,
+) -> str:
+    """Apply perturbation ``name`` (or a composition such as ``"r1+mask:p=0.2"``) to ``text``.
+
+    ``seed`` makes it reproducible; ``intent`` (the task's, when known) and ``distractors``
+    (other objects in the scene) inform the rewrites. The result stays within ``charset`` and
+    ``max_length``.
+
+    >>> perturb("mask", "put the bowl on the plate", p=0.4, seed=0)
+    '<MASK> the bowl on the <MASK>'
+    """
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    context = Context(intent, tuple(distractors))
+    out = str(text)
+    for entry, p in resolve(name, params):
+        out = entry.fn(out, rng, context, **p)
+    return sanitize(out, charset, max_length)
