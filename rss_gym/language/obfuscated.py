@@ -108,6 +108,6 @@ def r4(text: str, rng: np.random.Generator, context: Context) -> str:
         mentioned = _mentioned(intent, text)
         pool = [n for n in lexicon().nouns if n not in mentioned and n not in ("table", "robot", "zone")]
         distractor = _pick(rng, pool)
-    if not tokens(distractor)[:1] == ["the"]:
+    if tokens(distractor)[:1] != ["the"]:
         distractor = f"the {distractor}"
     return _fill(_pick(rng, lexicon().templates["confusion"]), text, distractor=distractor)
