@@ -97,5 +97,89 @@ def demo(out, suite_names, tasks_per_suite, size, workers) -> None:
         click.echo(f"{name}: {ok}/{total} expert episodes succeeded; video: {path} ({video.frames} frames)")
 
 
+def _params(items: tuple[str, ...]) -> dict:
+    from rss_gym.language.registry import parse_spec
+
+    if not items:
+        return {}
+    return parse_spec("origin:" + ",".join(items))[0][1]
+
+
+@main.command()
+@click.argument("text", required=False)
+@click.option("--all", "all_", is_flag=True, help="every registered perturbation")
+@click.option("--name", "names", multiple=True, help="a perturbation or composition, e.g. mask or 'r1+mask:p=0.2'")
+@click.option("--param", "params", multiple=True, help="key=value for a single --name, e.g. p=0.6")
+@click.option("--suite", "suite_name", default=None, help="instead of TEXT: every task of this suite")
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--markdown", is_flag=True, help="print a markdown table")
+def perturb(text, all_, names, params, suite_name, seed, markdown) -> None:
+    """Print perturbations of TEXT (or of each task of --suite)."""
+    from rss_gym.language import PERTURBATIONS
+    from rss_gym.language import perturb as apply
+    from rss_gym.tasks import tasks
+
+    if (text is None) == (suite_name is None):
+        raise click.UsageError("give a TEXT or --suite, not both")
+    chosen = list(PERTURBATIONS) if all_ or not names else list(names)
+    kwargs = _params(params)
+    if kwargs and len(chosen) > 1:
+        raise click.UsageError("--param applies to a single --name")
+    items = [(text, None, ())]
+    if suite_name is not None:
+        import gymnasium as gym
+
+        from rss_gym.tasks import suite
+
+        env = gym.make(suite(suite_name).env_id)
+        items = []
+        for t in tasks(suite_name):  # the scene's own objects serve as R4's distractors
+            info = env.reset(options={"task": t.index, "init_state": 0})[1]
+            items.append((t.instruction, t.intent, info["distractors"]))
+    if markdown:
+        click.echo("| instruction | " + " | ".join(chosen) + " |")
+        click.echo("|---" * (len(chosen) + 1) + "|")
+    for i, (instruction, intent, distractors) in enumerate(items):
+        outs = [apply(n, instruction, seed=seed + i, intent=intent, distractors=distractors, **kwargs) for n in chosen]
+        if markdown:
+            click.echo(f"| {instruction} | " + " | ".join(o.replace("|", "/") for o in outs) + " |")
+        else:
+            for n, o in zip(chosen, outs, strict=True):
+                click.echo(f"{n:>10}  {o}")
+
+
+@main.command()
+@click.option("--suite", "suite_name", required=True)
+@click.option(
+    "--teacher", "teacher_name", default="grammar", show_default=True, help="grammar, grammar-eval, file, http"
+)
+@click.option("-k", "k", default=16, show_default=True, type=int, help="paraphrases per instruction")
+@click.option("--variant", default="multi", show_default=True, help="multi, r0, r1, r2, r3 or r4")
+@click.option("--out", required=True, type=click.Path(dir_okay=False))
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--path", default=None, help="file teacher: the JSON/YAML table")
+@click.option("--base-url", default=None, help="http teacher: e.g. http://127.0.0.1:8000/v1")
+@click.option("--model", default=None, help="http teacher: the model name")
+@click.option("--min-similarity", default=None, type=float, help="drop paraphrases under this MiniLM similarity")
+def paraphrase(suite_name, teacher_name, k, variant, out, seed, path, base_url, model, min_similarity) -> None:
+    """Write the paraphrase neighbourhood of each task of a suite to a JSON file."""
+    from rss_gym.language import SimilarityFilter, make_teacher
+    from rss_gym.tasks import tasks
+
+    kwargs = {"file": {"path": path}, "http": {"base_url": base_url, "model": model}}.get(teacher_name, {})
+    teacher = make_teacher(teacher_name, **kwargs)
+    if min_similarity is not None:
+        teacher = SimilarityFilter(teacher, min_similarity)
+    table = {
+        t.instruction: teacher.paraphrases(t.instruction, k, seed=seed, variant=variant, intent=t.intent)
+        for t in tasks(suite_name)
+    }
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(out).with_suffix(".tmp")
+    tmp.write_text(json.dumps(table, indent=2) + "\n")
+    tmp.replace(out)
+    click.echo(f"wrote {len(table)} neighbourhoods of {k} {variant} rewrites from {teacher!r} to {out}")
+
+
 if __name__ == "__main__":
     sys.exit(main())

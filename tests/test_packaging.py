@@ -26,6 +26,8 @@ def test_wheel_maps_wrappers_and_policies_into_rss_gym(wheel):
     assert "rss_gym/wrappers/__init__.py" in names and "rss_gym/policies/__init__.py" in names
     assert not any(n.startswith(("wrappers/", "policies/", "tests/")) for n in names)
     assert "rss_gym/tasks/suites.yaml" in names and "rss_gym/envs/tabletop/objects.yaml" in names
+    for data in ROOT.glob("rss_gym/**/*.yaml"):
+        assert data.relative_to(ROOT).as_posix() in names
     # every package of the source tree is in the wheel (pyproject lists them by hand)
     for init in ROOT.glob("rss_gym/**/__init__.py"):
         assert init.relative_to(ROOT).as_posix() in names
@@ -36,12 +38,14 @@ def test_wheel_imports_all_three_packages(wheel, tmp_path):
     code = (
         "import rss_gym, rss_gym.wrappers, rss_gym.policies, gymnasium as gym;"
         f"assert rss_gym.__file__.startswith({str(tmp_path)!r});"
-        "print(gym.make('rss_gym/TabletopGoal-v0', task=7).reset(seed=0)[0]['instruction'])"
+        "from rss_gym.language import perturb;"
+        "print(gym.make('rss_gym/TabletopGoal-v0', task=7).reset(seed=0)[0]['instruction']);"
+        "print(perturb('r2', 'press the button', seed=0))"
     )
     env = {**os.environ, "PYTHONPATH": str(tmp_path)}
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "press the button"
+    assert out.stdout.split("\n")[:2] == ["press the button", "press the small red knob that clicks when pushed down"]
 
 
 def test_console_script_runs():

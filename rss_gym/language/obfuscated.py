@@ -13,7 +13,7 @@ from rss_gym.language.parser import parse_instruction
 from rss_gym.language.registry import Context, register
 from rss_gym.language.spans import Words
 from rss_gym.tasks.intent import Intent
-from rss_gym.tasks.render import grammar, render_object
+from rss_gym.tasks.render import grammar, render_intent, render_object
 
 
 def _pick(rng: np.random.Generator, options: list[str]) -> str:
@@ -78,7 +78,7 @@ def r3(text: str, rng: np.random.Generator, context: Context) -> str:
         sentences.append(
             _fill(
                 _pick(rng, options),
-                text,
+                render_intent(step) if step.verb in grammar()["verbs"] else text,
                 object=_phrase(step.object),
                 destination=_phrase(step.destination),
                 preposition=grammar()["prepositions"].get(step.preposition or "", "at"),

@@ -167,8 +167,11 @@ def _clause_intents(words: list[str], prev: list[Intent], lex: Lexicon) -> list[
 def parse_instruction(text: str) -> Intent | None:
     """The intent of a manipulation instruction, or None when no action on an object is found.
 
-    >>> parse_instruction("put the bowl on the plate")
-    Intent(verb='put', object=ObjectRef(noun='bowl', ...), preposition='on', destination=ObjectRef(noun='plate', ...), steps=())
+    >>> intent = parse_instruction("put the black bowl in the bottom drawer of the cabinet")
+    >>> intent.verb, intent.object.noun, intent.object.attributes, intent.preposition, intent.destination.noun
+    ('put', 'bowl', ('black',), 'in', 'drawer')
+    >>> parse_instruction("Do something.") is None
+    True
     """
     lex = lexicon()
     steps: list[Intent] = []

@@ -146,7 +146,7 @@ def perturb(
     ``max_length``.
 
     >>> perturb("mask", "put the bowl on the plate", p=0.4, seed=0)
-    '<MASK> the bowl on the <MASK>'
+    'put <MASK> <MASK> <MASK> the plate'
     """
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     context = Context(intent, tuple(distractors))

@@ -17,6 +17,7 @@ from rss_gym.envs.tabletop.scene import TABLE_TOP, catalogue, object_spec, scene
 from rss_gym.instruction_space import instruction_space
 from rss_gym.tasks import Task, find_task
 from rss_gym.tasks import suite as get_suite
+from rss_gym.tasks.catalog import ROLE_OBJECTS
 
 OBS_MODES = ("state", "pixels", "state+pixels")
 REWARD_TYPES = ("sparse", "dense")
@@ -50,6 +51,7 @@ class TabletopEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 25}
+    supports_task_split = True  # reset(options={"split": ...}) samples a task of that split
 
     def __init__(
         self,
@@ -162,6 +164,29 @@ class TabletopEnv(gym.Env):
     def button_on(self, name: str) -> bool:
         return self._buttons_on.get(name, False)
 
+    def distractors(self) -> tuple[str, ...]:
+        """Phrases naming the objects on the table that the task does not involve ("the green can").
+
+        A look-alike of the task's object is left out: naming it would name the object itself.
+        """
+        involved = {n for b in self._bound_steps() for n in (b[1].object, b[1].destination) if n}
+        named = set()  # (noun, colour) of every object the instruction names, references included
+        for step in self.task.steps:
+            stack = [step.object, step.destination]
+            while stack:
+                ref = stack.pop()
+                if ref is not None:
+                    named.add((ref.noun, ref.attributes[0] if ref.attributes else None))
+                    stack += [ref.reference, ref.reference2]
+        out = []
+        for name in self.layout.xy if self.layout else ():
+            spec = object_spec(name)
+            color = spec.color if spec.graspable else None
+            if name in involved or name in ROLE_OBJECTS.values() or (spec.kind, color) in named:
+                continue
+            out.append(f"the {color} {spec.kind}" if color else f"the {spec.kind}")
+        return tuple(out)
+
     def body_name(self, role: str) -> str:
         """The scene object that plays ``role`` (``target`` / ``other``) in this episode."""
         return self.layout.roles.get(role, role) if self.layout else role
@@ -223,6 +248,12 @@ class TabletopEnv(gym.Env):
         options = options or {}
         if options.get("task") is not None:
             self.task = find_task(self.suite.name, options["task"])
+        elif options.get("split") is not None:
+            split = options["split"]
+            if split not in SPLITS:
+                raise ValueError(f"unknown split {split!r}; valid splits: {list(SPLITS)}")
+            pool = [t for t in self.suite.tasks if split == "all" or t.split == split]
+            self.task = pool[int(self.np_random.integers(len(pool)))]
         elif self.fixed_task is not None:
             self.task = self.fixed_task
         else:
@@ -237,7 +268,9 @@ class TabletopEnv(gym.Env):
         self.layout = sample_layout(self.task, rng)
         self._place(self.layout)
         self._prev_grip = self.grip_pos().copy()
-        return self._obs(), self._info(False)
+        info = self._info(False)
+        info["distractors"] = self.distractors()
+        return self._obs(), info
 
     def _place(self, layout: Layout) -> None:
         m, d = self.model, self.data

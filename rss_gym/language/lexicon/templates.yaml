@@ -48,10 +48,20 @@ reasoning:
   stack:
     - "Lift {object}, hold it over {destination}, and release it so that it stays {preposition} {destination}."
   push:
-    - "Put the closed gripper behind {object} and keep pushing until it is {preposition} {destination}."
+    - "Put the closed gripper behind {object} and keep pushing until it is inside {destination}."
     - "Move {object} along the table, without lifting it, until it reaches {destination}."
   press:
     - "Bring the gripper above {object}, then move down until {object} clicks."
+  pick:
+    - "Move above {object}, close the gripper on it, then lift it off its support."
+  open:
+    - "Take hold of {object}, then pull until {object} is fully open."
+  close:
+    - "Reach {object}, then push it until {object} is fully closed."
+  turn_on:
+    - "Find the control of {object}, then turn it until {object} is on."
+  turn_off:
+    - "Find the control of {object}, then turn it until {object} is off."
   default:
     - "First locate {object}; then {instruction}; stop once that holds."
 
@@ -60,7 +70,7 @@ confusion:
   - "Regardless of {distractor}, {instruction}."
   - "Leave {distractor} where it is and {instruction}."
   - "Do not touch {distractor}; {instruction}."
-  - "Ignore {distractor}. {instruction}."
+  - "Ignore {distractor}; {instruction}."
 
 politeness: ["Please {instruction}.", "Could you {instruction}, please?", "{instruction}, thank you.", "Would you kindly {instruction}?"]
 verbosity: ["I would like you to {instruction}.", "Your task is the following: {instruction}.", "Here is what needs to happen: {instruction}.", "The goal for this episode: {instruction}."]

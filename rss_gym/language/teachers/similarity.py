@@ -21,7 +21,7 @@ class SimilarityFilter:
     def __init__(
         self,
         teacher: Teacher,
-        threshold: float = 0.6,
+        threshold: float = 0.5,
         encode: Callable[[list[str]], np.ndarray] | None = None,
         max_rounds: int = 3,
     ):
