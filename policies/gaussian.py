@@ -1,0 +1,25 @@
+"""A Gaussian MLP policy: a diagonal Normal over the next action."""
+
+from __future__ import annotations
+
+import torch
+from rss_gym.policies.base import LanguagePolicy, PolicyConfig, mlp
+from torch.distributions import Independent, Normal
+
+
+class GaussianPolicy(LanguagePolicy):
+    """``policy(obs)`` is an ``Independent(Normal)`` over actions, its mean unsquashed."""
+
+    def __init__(self, config: PolicyConfig):
+        super().__init__(config)
+        self.head = mlp(self.fuse_dim, config.hidden, 2 * config.action_dim, config.layers)
+
+    def forward(self, obs) -> Independent:
+        mean, log_std = self.head(self.features(obs)).chunk(2, dim=-1)
+        return Independent(Normal(mean, log_std.clamp(-5.0, 1.0).exp()), 1)
+
+    def loss(self, obs, actions: torch.Tensor) -> torch.Tensor:
+        return -self(obs).log_prob(actions[:, 0])
+
+    def to_action(self, output: Independent) -> torch.Tensor:
+        return output.mean

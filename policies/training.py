@@ -1,0 +1,157 @@
+"""Behaviour cloning on demonstrations, with condition dropout and MCSI.
+
+MCSI (Monte Carlo Syntactic Integration): each sample's loss is the mean of the policy loss over
+K paraphrases of its instruction from a teacher (the paper's Expected Semantic Loss). Condition
+dropout replaces the instruction by the null one (``""``) with probability ``cond_dropout``, so
+that the policy learns the null branch ``ResidualSteering`` needs.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from rss_gym.policies.base import LanguagePolicy
+from rss_gym.policies.text_encoders import NULL_INSTRUCTION
+from tqdm import tqdm
+
+from rss_gym.demos.dataset import DemoDataset
+from rss_gym.language.teachers import Teacher, make_teacher
+
+
+@dataclass
+class TrainConfig:
+    steps: int = 3000
+    batch_size: int = 256
+    lr: float = 3e-4
+    weight_decay: float = 1e-4
+    warmup: int = 200
+    ema: float = 0.999
+    cond_dropout: float = 0.1
+    mcsi_k: int = 0  # 0: plain BC; K > 0: MCSI with K paraphrases per sample
+    teacher: str = "grammar"
+    seed: int = 0
+    log_dir: str | None = None
+    log_every: int = 50
+
+
+class EMA:
+    """Exponential moving average of a model's weights (decay warmed up as in common practice)."""
+
+    def __init__(self, model: torch.nn.Module, decay: float):
+        self.decay, self.model, self.updates = decay, copy.deepcopy(model).eval(), 0
+        for p in self.model.parameters():
+            p.requires_grad_(False)
+
+    @torch.no_grad()
+    def update(self, model: torch.nn.Module) -> None:
+        self.updates += 1
+        d = min(self.decay, (1 + self.updates) / (10 + self.updates))
+        for e, p in zip(self.model.parameters(), model.parameters(), strict=True):
+            e.mul_(d).add_(p.detach(), alpha=1 - d)
+        for e, b in zip(self.model.buffers(), model.buffers(), strict=True):
+            e.copy_(b)
+
+
+def cosine_with_warmup(step: int, warmup: int, total: int) -> float:
+    if step < warmup:
+        return (step + 1) / warmup
+    return 0.5 * (1 + math.cos(math.pi * min(1.0, (step - warmup) / max(1, total - warmup))))
+
+
+class Neighbourhoods:
+    """K teacher paraphrases per instruction, asked once and cached."""
+
+    def __init__(self, teacher: Teacher, k: int, seed: int):
+        self.teacher, self.k, self.seed, self.table = teacher, k, seed, {}
+
+    def __call__(self, instruction: str) -> list[str]:
+        if instruction not in self.table:
+            self.table[instruction] = self.teacher.paraphrases(instruction, self.k, seed=self.seed)
+        return self.table[instruction]
+
+
+def train_bc(
+    policy: LanguagePolicy,
+    demos: str | Path | DemoDataset,
+    config: TrainConfig | None = None,
+    teacher: Teacher | None = None,
+    progress: bool = True,
+) -> tuple[LanguagePolicy, list[dict]]:
+    """Train ``policy`` on ``demos``; returns the EMA policy (in eval mode) and the loss history."""
+    cfg = config or TrainConfig()
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    keys = policy.obs_keys
+    data = (
+        demos
+        if isinstance(demos, DemoDataset)
+        else DemoDataset(demos, obs_keys=keys, action_horizon=policy.config.horizon)
+    )
+    if policy.state_encoder is not None:
+        policy.state_encoder.fit(torch.as_tensor(np.concatenate([d.obs["state"] for d in data.demos])).float())
+    hoods = None
+    if cfg.mcsi_k > 0:
+        hoods = Neighbourhoods(teacher or make_teacher(cfg.teacher), cfg.mcsi_k, cfg.seed)
+    # Whole dataset as tensors: small enough, and far faster than a DataLoader on CPU.
+    obs_all = {k: torch.as_tensor(np.concatenate([d.obs[k] for d in data.demos])) for k in keys}
+    if "state" in obs_all:
+        obs_all["state"] = obs_all["state"].float()
+    instr_all = [d.instruction for d in data.demos for _ in range(len(d.actions))]
+    actions_all = torch.stack([data[i]["actions"] for i in range(len(data))])
+    n = len(data)
+
+    opt = torch.optim.AdamW(
+        [p for p in policy.parameters() if p.requires_grad], lr=cfg.lr, weight_decay=cfg.weight_decay
+    )
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: cosine_with_warmup(s, cfg.warmup, cfg.steps))
+    ema = EMA(policy, cfg.ema)
+    writer = None
+    if cfg.log_dir:
+        from torch.utils.tensorboard import SummaryWriter
+
+        writer = SummaryWriter(cfg.log_dir)
+    history: list[dict] = []
+    policy.train()
+    start = time.perf_counter()
+    bar = tqdm(
+        range(cfg.steps),
+        desc=f"train {policy.config.head}" + (f" mcsi k={cfg.mcsi_k}" if hoods else ""),
+        disable=not progress,
+    )
+    for step in bar:
+        b = rng.integers(n, size=cfg.batch_size)
+        instructions = [instr_all[i] for i in b]
+        drop = rng.random(cfg.batch_size) < cfg.cond_dropout
+        if hoods is None:
+            texts = [NULL_INSTRUCTION if dr else t for t, dr in zip(instructions, drop, strict=True)]
+            rows = torch.as_tensor(b)
+            k = 1
+        else:  # Expected Semantic Loss: every sample under each of its K paraphrases
+            k = cfg.mcsi_k
+            texts = [NULL_INSTRUCTION if dr else p for t, dr in zip(instructions, drop, strict=True) for p in hoods(t)]
+            rows = torch.as_tensor(b).repeat_interleave(k)
+        obs = {key: obs_all[key][rows] for key in keys}
+        obs["instruction"] = texts
+        loss = policy.loss(obs, actions_all[rows]).view(-1, k).mean(1).mean()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(policy.parameters(), 1.0)
+        opt.step()
+        sched.step()
+        ema.update(policy)
+        if step % cfg.log_every == 0 or step == cfg.steps - 1:
+            row = {"step": step, "loss": float(loss), "lr": sched.get_last_lr()[0], "time": time.perf_counter() - start}
+            history.append(row)
+            bar.set_postfix(loss=f"{row['loss']:.3f}")
+            if writer:
+                writer.add_scalar("train/loss", row["loss"], step)
+                writer.add_scalar("train/lr", row["lr"], step)
+    if writer:
+        writer.close()
+    return ema.model.eval(), history

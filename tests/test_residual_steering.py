@@ -1,0 +1,211 @@
+from collections import namedtuple
+
+import pytest
+import torch
+from rss_gym.policies import FlowPolicy, PolicyConfig
+from rss_gym.wrappers import ResidualSteering
+from torch import nn
+from torch.distributions import Categorical, Independent, Normal, TransformedDistribution
+from torch.distributions.transforms import TanhTransform
+
+Out = namedtuple("Out", "action value")
+
+
+class OutsidePolicy(nn.Module):
+    """A policy written outside the library: a dict with "state" and a list of instruction strings."""
+
+    def __init__(self, kind: str = "tensor"):
+        super().__init__()
+        torch.manual_seed(0)
+        self.kind, self.net, self.batches = kind, nn.Linear(5, 4), []
+
+    def forward(self, obs):
+        self.batches.append(len(obs["instruction"]))
+        lang = torch.tensor([[len(t) / 10.0, t.count("e") / 3.0] for t in obs["instruction"]])
+        y = self.net(torch.cat([obs["state"], lang], -1))
+        if self.kind == "tensor":
+            return y
+        if self.kind == "nested":
+            return {"a": y, "b": (y * 2, Out(y.sum(-1), y[:, :2]))}
+        if self.kind == "normal":
+            return Normal(y, torch.full_like(y, 0.3))
+        if self.kind == "independent":
+            return Independent(Normal(y, y.abs() + 0.1), 1)
+        if self.kind == "squashed":
+            return TransformedDistribution(Independent(Normal(y, torch.ones_like(y)), 1), [TanhTransform()])
+        if self.kind == "categorical":
+            return Categorical(logits=y)
+        raise ValueError(self.kind)
+
+
+def obs(b=6, text="put the red cube on the plate"):
+    torch.manual_seed(1)
+    return {"state": torch.randn(b, 3), "instruction": [text] * b}
+
+
+def reference(policy, o, gamma):
+    cond = policy(o)
+    null = policy({**o, "instruction": [""] * len(o["instruction"])})
+    return cond, null
+
+
+def lin(c, n, g):
+    return n + g * (c - n)
+
+
+@pytest.mark.parametrize("kind", ["tensor", "nested", "normal", "independent", "squashed", "categorical"])
+def test_steered_output_is_null_plus_gamma_delta(kind):
+    policy = OutsidePolicy(kind)
+    o = obs()
+    cond, null = reference(policy, o, 2.5)
+    out = ResidualSteering(policy, gamma=2.5)(o)
+    if kind == "tensor":
+        torch.testing.assert_close(out, lin(cond, null, 2.5))
+    elif kind == "nested":
+        torch.testing.assert_close(out["a"], lin(cond["a"], null["a"], 2.5))
+        torch.testing.assert_close(out["b"][0], lin(cond["b"][0], null["b"][0], 2.5))
+        assert isinstance(out["b"][1], Out)
+        torch.testing.assert_close(out["b"][1].value, lin(cond["b"][1].value, null["b"][1].value, 2.5))
+    elif kind == "normal":
+        torch.testing.assert_close(out.loc, lin(cond.loc, null.loc, 2.5))
+        torch.testing.assert_close(out.scale, cond.scale)  # the conditional scale is kept
+    elif kind == "independent":
+        assert isinstance(out, Independent) and out.reinterpreted_batch_ndims == 1
+        torch.testing.assert_close(out.base_dist.loc, lin(cond.base_dist.loc, null.base_dist.loc, 2.5))
+        torch.testing.assert_close(out.base_dist.scale, cond.base_dist.scale)
+    elif kind == "squashed":  # combined before the tanh
+        torch.testing.assert_close(
+            out.base_dist.base_dist.loc, lin(cond.base_dist.base_dist.loc, null.base_dist.base_dist.loc, 2.5)
+        )
+        assert isinstance(out.transforms[0], TanhTransform)
+    else:  # log-probabilities
+        expected = torch.log_softmax(lin(cond.logits, null.logits, 2.5), -1)
+        torch.testing.assert_close(out.logits, expected)
+
+
+def test_log_std_option_combines_log_scales():
+    policy = OutsidePolicy("independent")
+    o = obs()
+    cond, null = reference(policy, o, 2.0)
+    out = ResidualSteering(policy, gamma=2.0, log_std=True)(o)
+    torch.testing.assert_close(
+        out.base_dist.scale.log(), lin(cond.base_dist.scale.log(), null.base_dist.scale.log(), 2.0)
+    )
+
+
+def test_batched_mode_calls_forward_once_with_2b():
+    policy = OutsidePolicy()
+    steered = ResidualSteering(policy, gamma=1.5)
+    steered(obs(b=7))
+    assert policy.batches == [14]
+
+
+def test_gamma_one_reproduces_the_policy_exactly_with_one_pass():
+    policy = OutsidePolicy()
+    o = obs()
+    expected = policy(o)
+    policy.batches.clear()
+    out = ResidualSteering(policy, gamma=1.0)(o)
+    assert torch.equal(out, expected) and policy.batches == [6]
+    out = ResidualSteering(policy, gamma=0.0, formulation="cond")(o)
+    assert torch.equal(out, expected)
+
+
+def test_falls_back_to_two_calls_when_the_policy_cannot_take_2b():
+    class FixedBatch(OutsidePolicy):
+        def forward(self, obs):
+            if len(obs["instruction"]) != 6:
+                raise RuntimeError("this policy only takes batches of 6")
+            return super().forward(obs)
+
+    policy = FixedBatch()
+    o = obs()
+    cond, null = reference(policy, o, 3.0)
+    steered = ResidualSteering(policy, gamma=3.0)
+    torch.testing.assert_close(steered(o), lin(cond, null, 3.0))
+    assert not steered.batched
+    policy.batches.clear()
+    steered(o)
+    assert policy.batches == [6, 6]
+
+
+def test_instruction_as_keyword_token_ids_and_callable_null():
+    def policy(state, instruction):
+        return state * instruction.float().sum(-1, keepdim=True)
+
+    state, ids = torch.randn(4, 2), torch.tensor([[5, 7, 9]] * 4)
+    null_ids = torch.tensor([0, 0, 0])
+    out = ResidualSteering(policy, gamma=2.0, null=null_ids)(state, instruction=ids)
+    torch.testing.assert_close(out, lin(policy(state, ids), policy(state, null_ids.expand(4, 3)), 2.0))
+    out = ResidualSteering(policy, gamma=2.0, null=lambda x: torch.ones_like(x))(state, instruction=ids)
+    torch.testing.assert_close(out, lin(policy(state, ids), policy(state, torch.ones_like(ids)), 2.0))
+    with pytest.raises(ValueError, match="does not fit"):
+        ResidualSteering(policy, null=torch.zeros(5))(state, instruction=ids)
+
+
+def test_cond_formulation_per_dimension_gamma_and_rescale():
+    policy = OutsidePolicy()
+    o = obs()
+    cond, null = reference(policy, o, 1.0)
+    out = ResidualSteering(policy, gamma=0.5, formulation="cond")(o)
+    torch.testing.assert_close(out, cond + 0.5 * (cond - null))
+    g = torch.tensor([1.0, 2.0, 3.0, 0.0])
+    torch.testing.assert_close(ResidualSteering(policy, gamma=g)(o), null + g * (cond - null))
+    out = ResidualSteering(policy, gamma=4.0, rescale=1.0)(o)
+    torch.testing.assert_close(out.std(dim=1), cond.std(dim=1))
+
+
+def test_adaptive_mode_falls_back_to_cond_when_the_instruction_says_nothing():
+    policy = OutsidePolicy()
+    weak = obs(text="")  # the instruction is the null: delta = 0
+    steered = ResidualSteering(policy, gamma=3.0, adaptive=0.05, diagnostics=True)
+    torch.testing.assert_close(steered(weak), policy(weak))
+    assert torch.all(steered.last.delta_norm == 0)
+    strong = obs()
+    cond, null = reference(policy, strong, 3.0)
+    ratio = (cond - null).norm(dim=1) / cond.norm(dim=1)
+    assert torch.all(ratio > 0.05)
+    torch.testing.assert_close(steered(strong), lin(cond, null, 3.0))
+
+
+def test_flow_policy_is_guided_at_every_denoising_step():
+    torch.manual_seed(0)
+    policy = FlowPolicy(PolicyConfig(head="flow", state_dim=3, horizon=4, flow_steps=5, hidden=32, text_dim=16)).eval()
+    o = obs(b=3)
+    noise = torch.randn(3, 4, 4)
+    steered = ResidualSteering(policy, gamma=2.0)
+    with torch.no_grad():
+        out = steered(o, noise=noise)
+        x, null_obs = noise.clone(), {**o, "instruction": [""] * 3}
+        for i in range(5):
+            t = torch.full((3,), i / 5)
+            v = lin(policy.velocity(x, t, o), policy.velocity(x, t, null_obs), 2.0)
+            x = x + 0.2 * v
+    torch.testing.assert_close(out, x)
+    assert steered.calls == 5  # one batched call per step
+
+
+def test_step_interval_and_schedule():
+    calls = []
+
+    def velocity(x, t, obs):
+        calls.append((round(float(t.mean()), 4), len(obs["instruction"])))
+        return x * 0 + torch.tensor([[1.0 if s else 0.0] for s in obs["instruction"]])
+
+    steered = ResidualSteering(velocity, gamma=3.0, start=0.5, stop=1.0, schedule="linear_decay")
+    guided = steered.guide(velocity)
+    o = {"instruction": ["go"] * 2}
+    early = guided(torch.zeros(2, 1), torch.full((2,), 0.2), o)
+    assert calls[-1] == (0.2, 2) and torch.equal(early, torch.ones(2, 1))  # outside: the plain velocity
+    mid = guided(torch.zeros(2, 1), torch.full((2,), 0.75), o)
+    assert calls[-1] == (0.75, 4)
+    torch.testing.assert_close(mid, torch.full((2, 1), 2.0))  # gamma 3 -> 1 linearly over [0.5, 1]: 2 at 0.75
+
+
+def test_errors_name_the_problem():
+    with pytest.raises(ValueError, match="valid formulations"):
+        ResidualSteering(OutsidePolicy(), formulation="uncond")
+    with pytest.raises(ValueError, match="no instruction"):
+        ResidualSteering(OutsidePolicy())(torch.zeros(2, 3))
+    with pytest.raises(ValueError, match="valid schedules"):
+        ResidualSteering(OutsidePolicy(), schedule="warp")

@@ -1,0 +1,119 @@
+"""Combining a policy's conditional and null outputs: ``null + gamma * (cond - null)``.
+
+Works on tensors, nested dicts / tuples / lists of tensors, and torch distributions: a Normal
+or Independent(Normal) by its mean (pre-squash for a TransformedDistribution), keeping the
+conditional scale unless ``log_std`` asks to combine log-scales; a Categorical by its
+log-probabilities. Anything else is returned as the conditional output.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import torch
+from torch.distributions import Categorical, Distribution, Independent, Normal, TransformedDistribution
+
+FORMULATIONS = ("null", "cond")
+
+# gamma_for(x, category_dim) -> a gamma broadcastable to x
+GammaFn = Callable[[torch.Tensor, bool], torch.Tensor | float]
+
+
+def linear(cond: torch.Tensor, null: torch.Tensor, gamma, formulation: str, rescale: float) -> torch.Tensor:
+    delta = cond - null
+    out = (null if formulation == "null" else cond) + gamma * delta
+    if rescale > 0 and out.dim() > 1:
+        dims = tuple(range(1, out.dim()))
+        ratio = cond.std(dim=dims, keepdim=True) / out.std(dim=dims, keepdim=True).clamp(min=1e-8)
+        out = rescale * (out * ratio) + (1 - rescale) * out
+    return out
+
+
+def combine(
+    cond: Any, null: Any, gamma_for: GammaFn, formulation: str = "null", rescale: float = 0.0, log_std: bool = False
+) -> Any:
+    """The steered output; ``gamma_for(x, is_categorical)`` gives the gamma for a leaf tensor ``x``."""
+
+    def rec(c, n):
+        if isinstance(c, torch.Tensor):
+            if not c.is_floating_point():
+                return c
+            return linear(c, n, gamma_for(c, False), formulation, rescale)
+        if isinstance(c, Independent):
+            return Independent(rec(c.base_dist, n.base_dist), c.reinterpreted_batch_ndims)
+        if isinstance(c, TransformedDistribution):
+            return TransformedDistribution(rec(c.base_dist, n.base_dist), c.transforms)
+        if isinstance(c, Normal):
+            loc = linear(c.loc, n.loc, gamma_for(c.loc, False), formulation, rescale)
+            if log_std:
+                scale = linear(c.scale.log(), n.scale.log(), gamma_for(c.scale, False), formulation, 0.0).exp()
+            else:
+                scale = c.scale
+            return Normal(loc, scale)
+        if isinstance(c, Categorical):
+            return Categorical(logits=linear(c.logits, n.logits, gamma_for(c.logits, True), formulation, 0.0))
+        if isinstance(c, Distribution):
+            raise TypeError(
+                f"cannot steer a {type(c).__name__}; supported: Normal, Independent, Categorical, TransformedDistribution"
+            )
+        if isinstance(c, Mapping):
+            return type(c)({k: rec(c[k], n[k]) for k in c})
+        if isinstance(c, tuple):
+            items = [rec(a, b) for a, b in zip(c, n, strict=True)]
+            return type(c)(*items) if hasattr(c, "_fields") else tuple(items)
+        if isinstance(c, list):
+            return [rec(a, b) for a, b in zip(c, n, strict=True)]
+        return c
+
+    return rec(cond, null)
+
+
+def first_tensor(x: Any) -> torch.Tensor | None:
+    """The first floating tensor in an output (a distribution's mean or logits), for diagnostics."""
+    if isinstance(x, torch.Tensor):
+        return x if x.is_floating_point() else None
+    if isinstance(x, Independent | TransformedDistribution):
+        return first_tensor(x.base_dist)
+    if isinstance(x, Normal):
+        return x.loc
+    if isinstance(x, Categorical):
+        return x.logits
+    if isinstance(x, Mapping):
+        x = list(x.values())
+    if isinstance(x, list | tuple):
+        for v in x:
+            t = first_tensor(v)
+            if t is not None:
+                return t
+    return None
+
+
+def split(out: Any, b: int) -> tuple[Any, Any]:
+    """Split a batched output of 2B rows into its first and second B rows."""
+    if isinstance(out, torch.Tensor):
+        if out.dim() == 0 or out.shape[0] != 2 * b:
+            raise TypeError(f"output of shape {tuple(out.shape)} has no batch of {2 * b}")
+        return out[:b], out[b:]
+    if isinstance(out, Independent):
+        c, n = split(out.base_dist, b)
+        return Independent(c, out.reinterpreted_batch_ndims), Independent(n, out.reinterpreted_batch_ndims)
+    if isinstance(out, TransformedDistribution):
+        c, n = split(out.base_dist, b)
+        return TransformedDistribution(c, out.transforms), TransformedDistribution(n, out.transforms)
+    if isinstance(out, Normal):
+        (lc, ln), (sc, sn) = split(out.loc, b), split(out.scale, b)
+        return Normal(lc, sc), Normal(ln, sn)
+    if isinstance(out, Categorical):
+        c, n = split(out.logits, b)
+        return Categorical(logits=c), Categorical(logits=n)
+    if isinstance(out, Mapping):
+        pairs = {k: split(v, b) for k, v in out.items()}
+        return type(out)({k: p[0] for k, p in pairs.items()}), type(out)({k: p[1] for k, p in pairs.items()})
+    if isinstance(out, tuple | list):
+        pairs = [split(v, b) for v in out]
+        first, second = [p[0] for p in pairs], [p[1] for p in pairs]
+        if hasattr(out, "_fields"):
+            return type(out)(*first), type(out)(*second)
+        return type(out)(first), type(out)(second)
+    raise TypeError(f"cannot split an output of type {type(out).__name__}")
