@@ -146,7 +146,7 @@ def train_bc(
         sched.step()
         ema.update(policy)
         if step % cfg.log_every == 0 or step == cfg.steps - 1:
-            row = {"step": step, "loss": float(loss), "lr": sched.get_last_lr()[0], "time": time.perf_counter() - start}
+            row = {"step": step, "loss": loss.item(), "lr": sched.get_last_lr()[0], "time": time.perf_counter() - start}
             history.append(row)
             bar.set_postfix(loss=f"{row['loss']:.3f}")
             if writer:

@@ -17,4 +17,9 @@ def expert(env: gym.Env, noise: float = 0.0, seed: int | None = None):
     base = env.unwrapped
     if isinstance(base, TabletopEnv):
         return TabletopExpert(base, noise=noise, seed=seed)
-    raise TypeError(f"no scripted expert for {type(base).__name__}; experts exist for: TabletopEnv")
+    name = type(base).__name__
+    if name == "FetchLangEnv":
+        from rss_gym.envs.fetch.expert import FetchExpert
+
+        return FetchExpert(base.core, noise=noise, seed=seed)
+    raise TypeError(f"no scripted expert for {name}; experts exist for: TabletopEnv, Fetch Reach / Push / PickAndPlace")

@@ -12,7 +12,7 @@ from rss_gym.language import perturb
 from rss_gym.language.registry import resolve
 
 
-class InstructionNoise(gym.Wrapper):
+class InstructionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """Perturbs the instruction the agent sees, once per episode or anew at every step.
 
     ``name`` is a perturbation of :data:`rss_gym.language.PERTURBATIONS` or a composition such
@@ -41,7 +41,8 @@ class InstructionNoise(gym.Wrapper):
         key: str = "instruction",
         **params: Any,
     ):
-        super().__init__(env)
+        gym.utils.RecordConstructorArgs.__init__(self, name=name, seed=seed, per=per, key=key, **params)
+        gym.Wrapper.__init__(self, env)
         self.steps = resolve(name, params)  # validates the name and the parameters
         self.name, self.params, self.key = name, params, key
         declared = "step" if any(e.draw == "step" for e, _ in self.steps) else "episode"

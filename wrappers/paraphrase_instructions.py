@@ -11,7 +11,7 @@ from rss_gym.language.registry import sanitize
 from rss_gym.language.teachers import Teacher
 
 
-class ParaphraseInstructions(gym.Wrapper):
+class ParaphraseInstructions(gym.Wrapper, gym.utils.RecordConstructorArgs):
     """At each reset, replaces the instruction by one of ``k`` teacher paraphrases (MCSI for online RL).
 
     The neighbourhood of each instruction is asked of the teacher once (with ``neighbourhood_seed``)
@@ -38,7 +38,16 @@ class ParaphraseInstructions(gym.Wrapper):
         include_original: bool = False,
         key: str = "instruction",
     ):
-        super().__init__(env)
+        gym.utils.RecordConstructorArgs.__init__(
+            self,
+            teacher=teacher,
+            k=k,
+            seed=seed,
+            neighbourhood_seed=neighbourhood_seed,
+            include_original=include_original,
+            key=key,
+        )
+        gym.Wrapper.__init__(self, env)
         if k < 1:
             raise ValueError(f"k must be >= 1, got {k}")
         self.teacher, self.k, self.key = teacher, k, key

@@ -33,17 +33,19 @@ class _PickPlace:
         e = self.env
         grip, obj, dest = e.grip_pos(), e.pos(self.obj), e.pos(self.dest)
         if self.phase == "approach":
+            # The hand opens only once it is close: far away its state says nothing of the task,
+            # and a task-independent gripper command there keeps demonstrations unambiguous.
             target = obj + [0.0, 0.0, 0.08]
-            if np.linalg.norm((target - grip)[:2]) < 0.008 and abs(target[2] - grip[2]) < 0.02:
+            near = np.linalg.norm((target - grip)[:2])
+            if near < 0.008 and abs(target[2] - grip[2]) < 0.02 and e.finger_width() > 0.08:
                 self.phase = "descend"
-            return _move(grip, target, OPEN)
+            return _move(grip, target, OPEN if near < 0.05 else HOLD)
         if self.phase == "descend":
-            target = obj.copy()
             if np.linalg.norm((obj - grip)[:2]) > 0.02:
                 self.phase = "approach"
-            elif abs(obj[2] - grip[2]) < 0.006:
+            elif abs(obj[2] - grip[2]) < 0.008:
                 self.phase, self.count = "grasp", 0
-            return _move(grip, target, OPEN)
+            return _move(grip, obj, OPEN)
         if self.phase == "grasp":
             self.count += 1
             if self.count >= 4:
@@ -64,10 +66,12 @@ class _PickPlace:
                 self.phase, self.count = "lower", 0
             return _move(grip, target, CLOSE)
         if self.phase == "lower":
+            # Aim a little below the release height, so that the switch to letting go comes in one
+            # decisive step rather than at the end of a slow approach (clearer for cloning).
             self.count += 1
             goal_z = dest[2] + self.release_above
-            target = np.array([dest[0] + held[0], dest[1] + held[1], goal_z + held[2]])
-            if abs(goal_z - obj[2]) < 0.006 or self.count > 25:
+            target = np.array([dest[0] + held[0], dest[1] + held[1], goal_z - 0.012 + held[2]])
+            if obj[2] - goal_z < 0.006 or self.count > 25:
                 self.phase, self.count = "release", 0
             return _move(grip, target, CLOSE)
         if self.phase == "release":

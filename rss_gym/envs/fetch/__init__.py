@@ -1,0 +1,1 @@
+"""Language versions of gymnasium-robotics' Fetch envs."""

@@ -1,0 +1,1 @@
+"""A language version of gymnasium-robotics' FrankaKitchen."""
