@@ -19,7 +19,13 @@ class GaussianPolicy(LanguagePolicy):
         return Independent(Normal(mean, log_std.clamp(-5.0, 1.0).exp()), 1)
 
     def loss(self, obs, actions: torch.Tensor) -> torch.Tensor:
-        return -self(obs).log_prob(actions[:, 0])
+        # The mean learns by squared error and the scale by the likelihood of the detached mean:
+        # plain Gaussian NLL lets a wide scale excuse a poor mean (it underfits the expert badly).
+        dist = self(obs).base_dist
+        target = actions[:, 0]
+        mse = ((dist.loc - target) ** 2).sum(-1)
+        nll = -Normal(dist.loc.detach(), dist.scale).log_prob(target).sum(-1)
+        return mse + 0.1 * nll
 
     def to_action(self, output: Independent) -> torch.Tensor:
         return output.mean

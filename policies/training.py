@@ -28,10 +28,11 @@ from rss_gym.language.teachers import Teacher, make_teacher
 class TrainConfig:
     steps: int = 3000
     batch_size: int = 256
-    lr: float = 3e-4
+    lr: float = 1e-3
     weight_decay: float = 1e-4
     warmup: int = 200
     ema: float = 0.999
+    grad_clip: float = 10.0
     cond_dropout: float = 0.1
     mcsi_k: int = 0  # 0: plain BC; K > 0: MCSI with K paraphrases per sample
     teacher: str = "grammar"
@@ -141,7 +142,7 @@ def train_bc(
         loss = policy.loss(obs, actions_all[rows]).view(-1, k).mean(1).mean()
         opt.zero_grad(set_to_none=True)
         loss.backward()
-        torch.nn.utils.clip_grad_norm_(policy.parameters(), 1.0)
+        torch.nn.utils.clip_grad_norm_(policy.parameters(), cfg.grad_clip)
         opt.step()
         sched.step()
         ema.update(policy)

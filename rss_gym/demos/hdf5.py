@@ -1,6 +1,8 @@
 """Demonstrations in the robomimic / LIBERO HDF5 layout.
 
-``data/demo_i/obs/<key>``, ``data/demo_i/actions``, ``rewards``, ``dones``; each demo's attributes
+``data/demo_i/obs/<key>``, ``data/demo_i/actions``, ``rewards``, ``dones`` (and
+``executed_actions``: the actions with the expert's exploration noise, which the env received;
+``actions`` are the expert's noise-free commands, the labels to clone); each demo's attributes
 hold its instruction, task id and length; ``data`` holds ``env_args`` (JSON) and ``total``;
 ``mask/train`` and ``mask/heldout`` list the demos of each task split (robomimic filter keys).
 """
@@ -53,6 +55,8 @@ def write_demos(path: str | Path, episodes: Iterable[Episode], env_args: dict) -
                 for key, arr in ep.obs.items():
                     g.create_dataset(f"obs/{key}", data=arr, compression="gzip" if key == "image" else None)
                 g.create_dataset("actions", data=ep.actions)
+                if ep.executed_actions is not None:
+                    g.create_dataset("executed_actions", data=ep.executed_actions)
                 g.create_dataset("rewards", data=ep.rewards)
                 g.create_dataset("dones", data=ep.dones)
                 task = find_task(ep.job.suite, ep.job.task)

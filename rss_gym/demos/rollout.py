@@ -38,7 +38,8 @@ class Episode:
     success: bool
     length: int
     obs: dict[str, np.ndarray] = field(default_factory=dict)
-    actions: np.ndarray | None = None
+    actions: np.ndarray | None = None  # the expert's commands (labels)
+    executed_actions: np.ndarray | None = None  # what was sent to the env: the commands plus noise
     rewards: np.ndarray | None = None
     dones: np.ndarray | None = None
     frames: list[np.ndarray] = field(default_factory=list)
@@ -79,6 +80,7 @@ def run_expert_episode(job: EpisodeJob) -> Episode:
     if job.frames:
         frames.append(env.render())
     success, length = False, 0
+    executed = []
     while True:
         action = policy.act(obs)
         if job.record:
@@ -87,7 +89,8 @@ def run_expert_episode(job: EpisodeJob) -> Episode:
         obs, reward, terminated, truncated, info = env.step(action)
         length += 1
         if job.record:
-            actions.append(action)
+            actions.append(policy.clean_action)  # the label: the expert's command before its noise
+            executed.append(action)
             rewards.append(reward)
             dones.append(terminated or truncated)
         if job.frames:
@@ -99,6 +102,7 @@ def run_expert_episode(job: EpisodeJob) -> Episode:
     if job.record:
         ep.obs = {k: np.asarray(v) for k, v in obs_log.items()}
         ep.actions = np.asarray(actions, dtype=np.float32)
+        ep.executed_actions = np.asarray(executed, dtype=np.float32)
         ep.rewards = np.asarray(rewards, dtype=np.float32)
         ep.dones = np.asarray(dones, dtype=bool)
     return ep

@@ -41,6 +41,7 @@ class FetchExpert:
             action = self._push(grip, self._site("object0"), goal)
         else:
             action = self._pick_place(grip, self._site("object0"), goal)
+        self.clean_action = np.clip(action, -1.0, 1.0).astype(np.float32)
         if self.noise > 0:
             action[:3] += self.rng.normal(0.0, self.noise, 3)
         return np.clip(action, -1.0, 1.0).astype(np.float32)

@@ -198,6 +198,8 @@ class TabletopEnv(gym.Env):
         sizes.update({f"{n}_pose": 7 for n in self.object_names})
         sizes.update({f"{n}_on": 1 for n in self._cap_body})
         sizes.update({f"{z}_pos": 3 for z in self.zone_names})
+        # Where each object and zone is relative to the gripper: what a policy has to aim by.
+        sizes.update({f"{n}_rel": 3 for n in [*self.object_names, *self.zone_names]})
         out, i = {}, 0
         for key, size in sizes.items():
             out[key] = slice(i, i + size)
@@ -212,7 +214,10 @@ class TabletopEnv(gym.Env):
         ids = self._obj_body_ids
         parts.append(np.concatenate([d.xpos[ids], d.xquat[ids]], axis=1).ravel())
         parts.append([float(self._buttons_on.get(n, False)) for n in self._cap_body])
-        parts.extend([*self.zone_xy(z), TABLE_TOP] for z in self.zone_names)
+        zones = np.array([[*self.zone_xy(z), TABLE_TOP] for z in self.zone_names]).reshape(-1, 3)
+        parts.append(zones)
+        parts.append(d.xpos[ids] - grip)
+        parts.append(zones - grip)
         return np.concatenate([np.asarray(p, dtype=np.float64).ravel() for p in parts]).astype(np.float32)
 
     def _image(self) -> np.ndarray:

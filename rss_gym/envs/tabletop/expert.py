@@ -178,7 +178,8 @@ class TabletopExpert:
         steps = self.env.bound_steps()
         todo = [i for i, (s, b) in enumerate(steps) if not conditions.step_done(self.env, s.verb, b)]
         if not todo:
-            return np.array([0.0, 0.0, 0.0, OPEN], dtype=np.float32)
+            self.clean_action = np.array([0.0, 0.0, 0.0, OPEN], dtype=np.float32)
+            return self.clean_action.copy()
         i = todo[0]
         if i != self._step_index:
             # Between steps, first lift the hand (as it is: opening it could knock things) clear of what the last step left behind.
@@ -190,6 +191,9 @@ class TabletopExpert:
         else:
             self._retreating = False
             action = self._skill.act()
+        # DART-style: the noise widens the states the demonstrations visit, while `clean_action`
+        # keeps the expert's own command there, which is what a cloned policy should learn.
+        self.clean_action = np.clip(action, -1.0, 1.0).astype(np.float32)
         if self.noise > 0:
             action[:3] += self.rng.normal(0.0, self.noise, 3)
         return np.clip(action, -1.0, 1.0).astype(np.float32)
