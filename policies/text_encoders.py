@@ -23,7 +23,7 @@ class HashingTextEncoder(nn.Module):
 
     Words are hashed into ``buckets`` (no vocabulary to ship; unseen words, typos and ``<MASK>``
     get ids like any word), so the encoder works on any text. ``""`` encodes to a learned null
-    token. Token ids are cached by string.
+    token. Token ids are cached by string, and in eval mode without gradients the embeddings too.
     """
 
     NULL, PAD = 0, 1
@@ -43,7 +43,21 @@ class HashingTextEncoder(nn.Module):
             self._ids[text] = ids or [self.NULL]
         return self._ids[text]
 
+    def train(self, mode: bool = True):
+        self._emb_cache: dict[str, torch.Tensor] = {}  # embeddings change once training resumes
+        return super().train(mode)
+
     def forward(self, texts: Sequence[str]) -> torch.Tensor:
+        if self.training or torch.is_grad_enabled():
+            return self._encode(texts)
+        cache = self.__dict__.setdefault("_emb_cache", {})
+        missing = [t for t in dict.fromkeys(texts) if t not in cache]
+        if missing:
+            for t, e in zip(missing, self._encode(missing), strict=True):
+                cache[t] = e
+        return torch.stack([cache[t] for t in texts])
+
+    def _encode(self, texts: Sequence[str]) -> torch.Tensor:
         ids = [self.token_ids(t) for t in texts]
         n = max(len(i) for i in ids)
         device = self.embed.weight.device

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 import torch
-from rss_gym.wrappers.steering_combine import FORMULATIONS, combine, first_tensor, split
+from rss_gym.wrappers.steering_combine import FORMULATIONS, combine, combine_halves, first_tensor, split
 
 log = logging.getLogger(__name__)
 SCHEDULES = ("constant", "linear_decay", "linear_rise")
@@ -124,7 +124,7 @@ class ResidualSteering:
 
     def _gamma_fn(self, gamma, cond: Any, null: Any):
         adapt = None
-        if self.adaptive is not None:
+        if self.adaptive is not None and cond is not None:
             c = first_tensor(cond)
             if c is not None:
                 d = (c - first_tensor(null)).flatten(1).norm(dim=1)
@@ -231,7 +231,11 @@ class ResidualSteering:
             return np.concatenate([cond, null])
         return type(cond)(list(cond) + list(null)) if isinstance(cond, tuple) else list(cond) + list(null)
 
-    def _branches(self, fn: Callable, args: tuple, kwargs: dict) -> tuple[Any, Any]:
+    def _run(self, fn: Callable, args: tuple, kwargs: dict, combine_fn: Callable[[Any, int | None], Any]) -> Any:
+        """Run cond and null (one 2B forward when possible, else two calls) and hand them on.
+
+        ``combine_fn(out, b)`` gets the 2B output and B, or ``((cond, null), None)`` after two calls.
+        """
         where = self._locate(args, kwargs)
         instruction = self._get(where, args, kwargs)
         null = self._null_of(instruction)
@@ -242,23 +246,38 @@ class ResidualSteering:
             d_args, d_kwargs = self._put(where, d_args, d_kwargs, self._cat(instruction, null))
             try:
                 self.calls += 1
-                return split(fn(*d_args, **d_kwargs), b)
+                return combine_fn(fn(*d_args, **d_kwargs), b)
             except (TypeError, RuntimeError, ValueError) as e:
                 log.warning("batched steering failed (%s: %s); falling back to two calls", type(e).__name__, e)
                 self.batched = False
         self.calls += 2
         cond = fn(*args, **kwargs)
         n_args, n_kwargs = self._put(where, args, kwargs, null)
-        return cond, fn(*n_args, **n_kwargs)
+        return combine_fn((cond, fn(*n_args, **n_kwargs)), None)
+
+    def _branches(self, fn: Callable, args: tuple, kwargs: dict) -> tuple[Any, Any]:
+        """(cond, null) outputs of ``fn`` for the call."""
+        return self._run(fn, args, kwargs, lambda out, b: out if b is None else split(out, b))
 
     def _steer(self, fn: Callable, gamma, args: tuple, kwargs: dict) -> Any:
-        cond, null = self._branches(fn, args, kwargs)
-        guided = combine(cond, null, self._gamma_fn(gamma, cond, null), self.formulation, self.rescale, self.log_std)
+        def steer(out, b):
+            if b is None:
+                cond, null = out
+                return cond, null, combine(cond, null, self._gamma_fn(gamma, cond, null), *self._knobs())
+            if self.diagnostics or self.adaptive is not None:
+                cond, null = split(out, b)
+                return cond, null, combine(cond, null, self._gamma_fn(gamma, cond, null), *self._knobs())
+            return None, None, combine_halves(out, b, self._gamma_fn(gamma, None, None), *self._knobs())
+
+        cond, null, guided = self._run(fn, args, kwargs, steer)
         if self.diagnostics:
             c, n = first_tensor(cond), first_tensor(null)
             norm = (c - n).flatten(1).norm(dim=1) if c is not None and c.dim() > 0 else None
             self.last = SteeringOutput(cond, null, guided, norm)
         return guided
+
+    def _knobs(self) -> tuple[str, float, bool]:
+        return self.formulation, self.rescale, self.log_std
 
     # ---- public --------------------------------------------------------------------------
 

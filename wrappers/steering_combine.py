@@ -41,18 +41,19 @@ def combine(
                 return c
             return linear(c, n, gamma_for(c, False), formulation, rescale)
         if isinstance(c, Independent):
-            return Independent(rec(c.base_dist, n.base_dist), c.reinterpreted_batch_ndims)
+            return Independent(rec(c.base_dist, n.base_dist), c.reinterpreted_batch_ndims, validate_args=False)
         if isinstance(c, TransformedDistribution):
-            return TransformedDistribution(rec(c.base_dist, n.base_dist), c.transforms)
+            return TransformedDistribution(rec(c.base_dist, n.base_dist), c.transforms, validate_args=False)
         if isinstance(c, Normal):
             loc = linear(c.loc, n.loc, gamma_for(c.loc, False), formulation, rescale)
             if log_std:
                 scale = linear(c.scale.log(), n.scale.log(), gamma_for(c.scale, False), formulation, 0.0).exp()
             else:
                 scale = c.scale
-            return Normal(loc, scale)
+            return Normal(loc, scale, validate_args=False)
         if isinstance(c, Categorical):
-            return Categorical(logits=linear(c.logits, n.logits, gamma_for(c.logits, True), formulation, 0.0))
+            logits = linear(c.logits, n.logits, gamma_for(c.logits, True), formulation, 0.0)
+            return Categorical(logits=logits, validate_args=False)
         if isinstance(c, Distribution):
             raise TypeError(
                 f"cannot steer a {type(c).__name__}; supported: Normal, Independent, Categorical, TransformedDistribution"
@@ -67,6 +68,51 @@ def combine(
         return c
 
     return rec(cond, null)
+
+
+def combine_halves(
+    out: Any, b: int, gamma_for: GammaFn, formulation: str = "null", rescale: float = 0.0, log_std: bool = False
+) -> Any:
+    """Like :func:`combine`, on ONE output of batch 2B whose first B rows are cond, the rest null.
+
+    Builds only the steered result (no intermediate cond / null distributions): the fast path.
+    """
+
+    def halves(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        if x.dim() == 0 or x.shape[0] != 2 * b:
+            raise TypeError(f"output of shape {tuple(x.shape)} has no batch of {2 * b}")
+        return x[:b], x[b:]
+
+    def lin(x: torch.Tensor, categorical: bool = False, rescale_: float = rescale) -> torch.Tensor:
+        c, n = halves(x)
+        return linear(c, n, gamma_for(c, categorical), formulation, rescale_)
+
+    def rec(o):
+        if isinstance(o, torch.Tensor):
+            return lin(o) if o.is_floating_point() else halves(o)[0]
+        if isinstance(o, Independent):
+            return Independent(rec(o.base_dist), o.reinterpreted_batch_ndims, validate_args=False)
+        if isinstance(o, TransformedDistribution):
+            return TransformedDistribution(rec(o.base_dist), o.transforms, validate_args=False)
+        if isinstance(o, Normal):
+            scale = lin(o.scale.log(), rescale_=0.0).exp() if log_std else halves(o.scale)[0]
+            return Normal(lin(o.loc), scale, validate_args=False)
+        if isinstance(o, Categorical):
+            return Categorical(logits=lin(o.logits, categorical=True, rescale_=0.0), validate_args=False)
+        if isinstance(o, Distribution):
+            raise TypeError(
+                f"cannot steer a {type(o).__name__}; supported: Normal, Independent, Categorical, TransformedDistribution"
+            )
+        if isinstance(o, Mapping):
+            return type(o)({k: rec(v) for k, v in o.items()})
+        if isinstance(o, tuple):
+            items = [rec(v) for v in o]
+            return type(o)(*items) if hasattr(o, "_fields") else tuple(items)
+        if isinstance(o, list):
+            return [rec(v) for v in o]
+        raise TypeError(f"cannot split an output of type {type(o).__name__}")
+
+    return rec(out)
 
 
 def first_tensor(x: Any) -> torch.Tensor | None:
@@ -90,23 +136,28 @@ def first_tensor(x: Any) -> torch.Tensor | None:
 
 
 def split(out: Any, b: int) -> tuple[Any, Any]:
-    """Split a batched output of 2B rows into its first and second B rows."""
+    """Split a batched output of 2B rows into its first and second B rows.
+
+    The halves of a distribution are rebuilt without argument validation: the whole was valid.
+    """
     if isinstance(out, torch.Tensor):
         if out.dim() == 0 or out.shape[0] != 2 * b:
             raise TypeError(f"output of shape {tuple(out.shape)} has no batch of {2 * b}")
         return out[:b], out[b:]
     if isinstance(out, Independent):
         c, n = split(out.base_dist, b)
-        return Independent(c, out.reinterpreted_batch_ndims), Independent(n, out.reinterpreted_batch_ndims)
+        k = out.reinterpreted_batch_ndims
+        return Independent(c, k, validate_args=False), Independent(n, k, validate_args=False)
     if isinstance(out, TransformedDistribution):
         c, n = split(out.base_dist, b)
-        return TransformedDistribution(c, out.transforms), TransformedDistribution(n, out.transforms)
+        t = out.transforms
+        return TransformedDistribution(c, t, validate_args=False), TransformedDistribution(n, t, validate_args=False)
     if isinstance(out, Normal):
         (lc, ln), (sc, sn) = split(out.loc, b), split(out.scale, b)
-        return Normal(lc, sc), Normal(ln, sn)
+        return Normal(lc, sc, validate_args=False), Normal(ln, sn, validate_args=False)
     if isinstance(out, Categorical):
         c, n = split(out.logits, b)
-        return Categorical(logits=c), Categorical(logits=n)
+        return Categorical(logits=c, validate_args=False), Categorical(logits=n, validate_args=False)
     if isinstance(out, Mapping):
         pairs = {k: split(v, b) for k, v in out.items()}
         return type(out)({k: p[0] for k, p in pairs.items()}), type(out)({k: p[1] for k, p in pairs.items()})

@@ -1,0 +1,108 @@
+"""Behaviour cloning (optionally with MCSI) on Tabletop demonstrations, then evaluation with and
+without ResidualSteering. A single readable file, CleanRL-style: the arguments are the dataclass.
+
+    python examples/train_bc.py --suite goal --head flow --mcsi-k 8 --steps 3000
+
+It collects the demonstrations if the file is missing, trains, saves the checkpoint
+(safetensors + JSON) and TensorBoard logs under runs/, and prints success rates.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import time
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, save_policy, train_bc  # noqa: E402
+from rss_gym.wrappers import ResidualSteering  # noqa: E402
+
+import rss_gym  # noqa: E402
+from rss_gym.demos import collect_demos, env_args  # noqa: E402
+from rss_gym.evaluation import evaluate  # noqa: E402
+
+
+@dataclass
+class Args:
+    suite: str = "goal"
+    head: str = "gaussian"  # gaussian | flow | tokens
+    text_encoder: str = "hashing"  # hashing (trainable) | minilm (frozen)
+    demos: str = ""  # default: runs/demos/<suite>_<n>.hdf5
+    episodes_per_task: int = 50
+    steps: int = 2000
+    batch_size: int = 256
+    mcsi_k: int = 0  # K > 0: MCSI with K paraphrases per sample
+    cond_dropout: float = 0.1
+    horizon: int = 0  # 0: 8 for the flow head, 1 otherwise
+    gamma: float = 1.5  # steering coefficient for the steered evaluation
+    eval_episodes: int = 10  # per task
+    perturbation: str = "origin"
+    seed: int = 0
+    out: str = ""  # default: runs/bc/<suite>_<head>[_mcsi<k>]
+
+
+def parse() -> Args:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    for f in fields(Args):
+        parser.add_argument("--" + f.name.replace("_", "-"), type=type(f.default), default=f.default)
+    return Args(**vars(parser.parse_args()))
+
+
+def main(args: Args) -> dict:
+    torch.manual_seed(args.seed)
+    torch.set_num_threads(max(1, os.cpu_count() or 1))
+    demos = Path(args.demos or f"runs/demos/{args.suite}_{args.episodes_per_task}.hdf5")
+    if not demos.exists():
+        collect_demos(args.suite, demos, args.episodes_per_task, seed=args.seed)
+    state_dim = None
+    import h5py
+
+    with h5py.File(demos) as f:
+        state_dim = f["data/demo_0/obs/state"].shape[1]
+    assert env_args(demos)["suite"] == rss_gym.suite(args.suite).name
+    horizon = args.horizon or (8 if args.head == "flow" else 1)
+    policy = build_policy(
+        PolicyConfig(head=args.head, state_dim=state_dim, horizon=horizon, text_encoder=args.text_encoder)
+    )
+    out = Path(args.out or f"runs/bc/{args.suite}_{args.head}" + (f"_mcsi{args.mcsi_k}" if args.mcsi_k else ""))
+    cfg = TrainConfig(
+        steps=args.steps,
+        batch_size=args.batch_size,
+        mcsi_k=args.mcsi_k,
+        cond_dropout=args.cond_dropout,
+        seed=args.seed,
+        log_dir=str(out / "tensorboard"),
+    )
+    start = time.perf_counter()
+    policy, history = train_bc(policy, demos, cfg)
+    train_seconds = time.perf_counter() - start
+    save_policy(policy, out, {"train": asdict(cfg), "demos": str(demos)})
+    results = {}
+    for name, model in (("base", policy), (f"steered_gamma{args.gamma}", ResidualSteering(policy, gamma=args.gamma))):
+        episodes = evaluate(
+            lambda batch, m=model: policy.act(batch, model=m),
+            args.suite,
+            episodes_per_task=args.eval_episodes,
+            perturbation=args.perturbation,
+            seed=args.seed,
+        )
+        results[name] = float(np.mean([e.success for e in episodes]))
+    summary = {
+        "args": asdict(args),
+        "train_seconds": train_seconds,
+        "final_loss": history[-1]["loss"],
+        "success": results,
+    }
+    (out / "results.json").write_text(json.dumps(summary, indent=2))
+    print(json.dumps(summary["success"]), f"(checkpoint and results in {out})")
+    return summary
+
+
+if __name__ == "__main__":
+    main(parse())

@@ -1,0 +1,108 @@
+import json
+
+import numpy as np
+import pytest
+import torch
+from rss_gym.policies import HEADS, PolicyConfig, TrainConfig, build_policy, load_policy, save_policy, train_bc
+from rss_gym.wrappers import ResidualSteering
+
+import rss_gym
+from rss_gym.demos import collect_demos
+from rss_gym.evaluation import evaluate
+from rss_gym.language import GrammarTeacher
+
+
+@pytest.fixture(scope="module")
+def demos(tmp_path_factory):
+    path = tmp_path_factory.mktemp("demos") / "goal.hdf5"
+    collect_demos("goal", path, 2, tasks=[0, 7], workers=1, progress=False)
+    return path
+
+
+def _policy(head):
+    return build_policy(
+        PolicyConfig(head=head, state_dim=84, horizon=4 if head == "flow" else 1, hidden=64, text_dim=32)
+    )
+
+
+@pytest.mark.parametrize("head", HEADS)
+def test_training_lowers_the_loss_and_checkpoints_round_trip(head, demos, tmp_path):
+    policy, history = train_bc(
+        _policy(head),
+        demos,
+        TrainConfig(steps=60, batch_size=64, warmup=5, log_every=10, log_dir=str(tmp_path / "tb")),
+        progress=False,
+    )
+    assert history[-1]["loss"] < history[0]["loss"]
+    assert any((tmp_path / "tb").iterdir()), "TensorBoard logs are written"
+    save_policy(policy, tmp_path / "ck", {"note": "test"})
+    assert json.loads((tmp_path / "ck" / "config.json").read_text())["policy"]["head"] == head
+    loaded = load_policy(tmp_path / "ck")
+    env_obs = rss_gym.tasks("goal")[0].instruction
+    obs = {"state": torch.randn(3, 84), "instruction": [env_obs, "", "press the button"]}
+    torch.manual_seed(0)
+    a = policy.to_action(policy(obs))
+    torch.manual_seed(0)
+    b = loaded.to_action(loaded(obs))
+    torch.testing.assert_close(a, b)
+
+
+def test_act_and_steered_act_on_env_observations(demos):
+    import gymnasium as gym
+
+    policy, _ = train_bc(_policy("gaussian"), demos, TrainConfig(steps=5, batch_size=16, warmup=1), progress=False)
+    env = gym.make("rss_gym/TabletopGoal-v0", task=0)
+    obs, _ = env.reset(seed=0)
+    a = policy.act(obs)
+    assert a.shape == (4,) and np.all(np.abs(a) <= 1)
+    s = ResidualSteering(policy, gamma=2.0).act(obs)
+    assert s.shape == (4,) and not np.allclose(s, a)
+    assert np.allclose(ResidualSteering(policy, gamma=1.0).act(obs), a)
+
+
+class RecordingTeacher(GrammarTeacher):
+    def __init__(self):
+        super().__init__("train")
+        self.asked = []
+
+    def paraphrases(self, instruction, k, **kw):
+        self.asked.append((instruction, k))
+        return super().paraphrases(instruction, k, **kw)
+
+
+def test_mcsi_averages_over_the_teachers_neighbourhood_and_dropout_uses_the_null(demos):
+    seen = []
+
+    class Spy(type(_policy("gaussian"))):
+        def loss(self, obs, actions):
+            seen.append(list(obs["instruction"]))
+            return super().loss(obs, actions)
+
+    policy = Spy(PolicyConfig(head="gaussian", state_dim=84, hidden=32, text_dim=16))
+    teacher = RecordingTeacher()
+    train_bc(
+        policy, demos, TrainConfig(steps=3, batch_size=8, mcsi_k=4, cond_dropout=0.0), teacher=teacher, progress=False
+    )
+    assert {k for _, k in teacher.asked} == {4} and len(teacher.asked) == 2  # once per instruction, cached
+    hoods = {i: set(teacher.paraphrases(i, 4, seed=0)) for i, _ in teacher.asked[:2]}
+    assert all(len(batch) == 32 for batch in seen)  # 8 samples x K = 4
+    assert all(any(t in h for h in hoods.values()) for batch in seen for t in batch)
+    seen.clear()
+    train_bc(policy, demos, TrainConfig(steps=2, batch_size=8, cond_dropout=1.0), progress=False)
+    assert all(t == "" for batch in seen for t in batch)
+
+
+def test_evaluation_does_not_depend_on_the_number_of_envs(demos):
+    policy, _ = train_bc(_policy("tokens"), demos, TrainConfig(steps=5, batch_size=16, warmup=1), progress=False)
+
+    def run(n):
+        return [
+            (e.task, e.init_state, e.success, e.steps, e.instruction)
+            for e in evaluate(
+                lambda b: policy.act(b), "goal", tasks=[0, 7], episodes_per_task=2, perturbation="mask", num_envs=n
+            )
+        ]
+
+    one, three = run(1), run(3)
+    assert one == three and len(one) == 4
+    assert all("<MASK>" in i or i for *_, i in one)
