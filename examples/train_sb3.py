@@ -1,7 +1,7 @@
 """PPO or SAC on rss_gym/FetchReachLang-v0 (reach the region the instruction names), then
 evaluation with and without ResidualSteering. CleanRL-style: the arguments are the dataclass.
 
-    python examples/train_sb3.py --algo ppo --timesteps 30000
+    python examples/train_sb3.py --algo ppo --timesteps 50000
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ import rss_gym  # noqa: E402, F401
 class Args:
     algo: str = "ppo"  # ppo | sac
     env_id: str = "rss_gym/FetchReachLang-v0"
-    timesteps: int = 30000
+    timesteps: int = 50000
+    reward_type: str = "dense"  # the Fetch envs' own choice: sparse or dense
     encoding: str = "tokens"  # tokens | minilm
     null_prob: float = 0.1  # condition dropout, so that steering has a null the policy knows
     n_envs: int = 4

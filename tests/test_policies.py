@@ -106,3 +106,15 @@ def test_evaluation_does_not_depend_on_the_number_of_envs(demos):
     one, three = run(1), run(3)
     assert one == three and len(one) == 4
     assert all("<MASK>" in i or i for *_, i in one)
+
+
+@pytest.mark.parametrize("head", HEADS)
+def test_image_observations_through_the_cnn(head):
+    policy = build_policy(PolicyConfig(head=head, image_size=(64, 64), horizon=2, hidden=32, text_dim=16))
+    obs = {"image": torch.randint(0, 255, (3, 64, 64, 3), dtype=torch.uint8), "instruction": ["press the button"] * 3}
+    actions = torch.rand(3, 2, 4) * 2 - 1
+    loss = policy.loss(obs, actions)
+    assert loss.shape == (3,) and torch.isfinite(loss).all()
+    loss.mean().backward()
+    assert policy.image_encoder.net[0].weight.grad is not None
+    assert policy.to_action(policy(obs)).shape == (3, 4)
