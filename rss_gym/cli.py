@@ -25,7 +25,10 @@ def main() -> None:
 
 
 @main.command()
-@click.option("--suite", "suite_name", required=True, help="spatial, object, goal or long")
+@click.option("--suite", "suite_name", default=None, help="spatial, object, goal or long")
+@click.option(
+    "--env", "env_id", default=None, help="instead of --suite: another rss-gym env, e.g. rss_gym/MetaWorldMT10Lang-v0"
+)
 @click.option("--episodes-per-task", default=50, show_default=True, type=int)
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="HDF5 file to write")
 @click.option("--tasks", default=None, help="comma-separated task indices (default: all)")
@@ -34,12 +37,16 @@ def main() -> None:
 @click.option("--image-size", default=128, show_default=True, type=int)
 @click.option("--seed", default=0, show_default=True, type=int)
 @click.option("--workers", default=None, type=int, help="processes (default: one per core)")
-def collect(suite_name, episodes_per_task, out, tasks, noise, obs_mode, image_size, seed, workers) -> None:
+def collect(suite_name, env_id, episodes_per_task, out, tasks, noise, obs_mode, image_size, seed, workers) -> None:
     """Collect scripted-expert demonstrations into a robomimic-layout HDF5 file."""
     from rss_gym.demos import collect_demos
 
+    if (suite_name is None) == (env_id is None):
+        raise click.UsageError("give --suite or --env")
     task_list = [int(t) for t in tasks.split(",")] if tasks else None
-    summary = collect_demos(suite_name, out, episodes_per_task, task_list, noise, seed, obs_mode, image_size, workers)
+    summary = collect_demos(
+        suite_name, out, episodes_per_task, task_list, noise, seed, obs_mode, image_size, workers, env_id=env_id
+    )
     click.echo(json.dumps(summary))
     click.echo(f"wrote {summary['demos']} demos to {out}")
 
@@ -47,13 +54,17 @@ def collect(suite_name, episodes_per_task, out, tasks, noise, obs_mode, image_si
 @main.command()
 @click.option("--suites", "suite_names", default="all", show_default=True, help="comma-separated suites or 'all'")
 @click.option("--episodes", default=50, show_default=True, type=int, help="episodes per task")
+@click.option(
+    "--env", "env_ids", multiple=True, help="another rss-gym env with an expert (then --suites defaults to none)"
+)
 @click.option("--out", default=None, type=click.Path(dir_okay=False), help="also write the table here")
 @click.option("--workers", default=None, type=int)
-def experts(suite_names, episodes, out, workers) -> None:
+def experts(suite_names, episodes, env_ids, out, workers) -> None:
     """Measure each scripted expert's success per task and print a markdown table."""
     from rss_gym.expert_success import expert_success, success_table
 
-    rows = expert_success(_suites(suite_names), episodes, workers=workers)
+    suites = [] if env_ids and suite_names == "all" else _suites(suite_names)
+    rows = expert_success(suites, episodes, workers=workers, env_ids=env_ids)
     table = success_table(rows)
     click.echo(table)
     if out:

@@ -18,8 +18,14 @@ def expert(env: gym.Env, noise: float = 0.0, seed: int | None = None):
     if isinstance(base, TabletopEnv):
         return TabletopExpert(base, noise=noise, seed=seed)
     name = type(base).__name__
+    if name == "MetaWorldMT10LangEnv":
+        from rss_gym.envs.metaworld.env import MetaWorldExpert
+
+        return MetaWorldExpert(base, noise=noise, seed=seed)
     if name == "FetchLangEnv":
         from rss_gym.envs.fetch.expert import FetchExpert
 
         return FetchExpert(base.core, noise=noise, seed=seed)
-    raise TypeError(f"no scripted expert for {name}; experts exist for: TabletopEnv, Fetch Reach / Push / PickAndPlace")
+    raise TypeError(
+        f"no scripted expert for {name}; experts exist for: TabletopEnv, Fetch Reach / Push / PickAndPlace, Meta-World MT10"
+    )

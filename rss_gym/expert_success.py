@@ -26,13 +26,27 @@ class TaskSuccess:
 
 
 def expert_success(
-    suites: Sequence[str], episodes: int = 50, noise: float = 0.0, workers: int | None = None, progress: bool = True
+    suites: Sequence[str],
+    episodes: int = 50,
+    noise: float = 0.0,
+    workers: int | None = None,
+    progress: bool = True,
+    env_ids: Sequence[str] = (),
 ) -> list[TaskSuccess]:
-    """Success of each suite's expert on each task, over fixed initial states 0..episodes-1."""
+    """Success of each suite's expert on each task, over fixed initial states 0..episodes-1
+    (for the other ``env_ids``, over the episodes of seeds drawn from 0..episodes-1)."""
+    from rss_gym.demos.collect import task_count
+
     jobs = [
         EpisodeJob(s, t.index, k, noise=noise, record=False)
         for s in suites
         for t in get_suite(s).tasks
+        for k in range(episodes)
+    ]
+    jobs += [
+        EpisodeJob(e, t, k, noise=noise, record=False, env_id=e)
+        for e in env_ids
+        for t in range(task_count(e))
         for k in range(episodes)
     ]
     results: dict[tuple[str, int], list] = {}
@@ -40,12 +54,15 @@ def expert_success(
         results.setdefault((ep.job.suite, ep.job.task), []).append(ep)
     out = []
     for (s, t), eps in results.items():
-        task = get_suite(s).tasks[t]
+        if eps[0].job.env_id is None:
+            task_id, instruction = get_suite(s).tasks[t].id, get_suite(s).tasks[t].instruction
+        else:
+            task_id, instruction = eps[0].task_id, eps[0].instruction
         out.append(
             TaskSuccess(
                 s,
-                task.id,
-                task.instruction,
+                task_id,
+                instruction,
                 sum(e.success for e in eps),
                 len(eps),
                 sum(e.length for e in eps) / len(eps),

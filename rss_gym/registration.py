@@ -36,3 +36,9 @@ def register_envs() -> None:
             entry_point="rss_gym.envs.kitchen.env:KitchenLangEnv",
             max_episode_steps=280,
         )
+    if "rss_gym/MetaWorldMT10Lang-v0" not in gym.registry:
+        gym.register(
+            id="rss_gym/MetaWorldMT10Lang-v0",
+            entry_point="rss_gym.envs.metaworld.env:MetaWorldMT10LangEnv",
+            max_episode_steps=500,
+        )

@@ -15,8 +15,20 @@ from rss_gym.tasks import suite as get_suite
 MAX_ROUNDS = 5
 
 
+def task_count(env_id: str) -> int:
+    """How many tasks an env registered by rss-gym has (its ``task=`` choices)."""
+    import gymnasium as gym
+
+    env = gym.make(env_id)
+    names = getattr(env.unwrapped, "names", None)
+    env.close()
+    if names is None:
+        raise ValueError(f"{env_id} does not list its tasks; give them with tasks=")
+    return len(names)
+
+
 def collect_demos(
-    suite: str,
+    suite: str | None,
     out: str | Path,
     episodes_per_task: int = 50,
     tasks: Sequence[int] | None = None,
@@ -26,6 +38,7 @@ def collect_demos(
     image_size: int = 128,
     workers: int | None = None,
     progress: bool = True,
+    env_id: str | None = None,
 ) -> dict:
     """Collect ``episodes_per_task`` successful expert demonstrations of each task into ``out``.
 
@@ -33,19 +46,23 @@ def collect_demos(
     the states below it); a failed attempt is replaced by the next initial state, so the file is
     the same for the same arguments, whatever ``workers`` is. Returns a summary dict.
     """
-    s = get_suite(suite)
-    task_ids = list(range(len(s.tasks))) if tasks is None else list(tasks)
-    base = EpisodeJob(s.name, 0, 0, noise=noise, seed=seed, obs_mode=obs_mode, image_size=image_size)
+    if env_id is None:
+        s = get_suite(suite)
+        name, n_tasks, offset = s.name, len(s.tasks), DEMO_INIT_OFFSET
+    else:  # another rss-gym env (e.g. Meta-World MT10): episodes are told apart by their seed
+        name, n_tasks, offset = env_id, (task_count(env_id) if tasks is None else 0), 0
+    task_ids = list(range(n_tasks)) if tasks is None else list(tasks)
+    base = EpisodeJob(name, 0, 0, noise=noise, seed=seed, obs_mode=obs_mode, image_size=image_size, env_id=env_id)
     kept: dict[int, list[Episode]] = {t: [] for t in task_ids}
     attempts = {t: 0 for t in task_ids}
     failures = 0
-    bar = tqdm(total=episodes_per_task * len(task_ids), desc=f"collect {s.name}", disable=not progress, unit="demo")
+    bar = tqdm(total=episodes_per_task * len(task_ids), desc=f"collect {name}", disable=not progress, unit="demo")
     for _ in range(MAX_ROUNDS):
         jobs = []
         for t in task_ids:
             missing = episodes_per_task - len(kept[t])
             for _ in range(missing):
-                jobs.append(replace(base, task=t, init_state=DEMO_INIT_OFFSET + attempts[t]))
+                jobs.append(replace(base, task=t, init_state=offset + attempts[t]))
                 attempts[t] += 1
         if not jobs:
             break
@@ -58,8 +75,10 @@ def collect_demos(
     bar.close()
     short = {t: episodes_per_task - len(v) for t, v in kept.items() if len(v) < episodes_per_task}
     if short:
-        raise RuntimeError(f"the expert fell short of {episodes_per_task} successes on tasks {short} of {s.name}")
+        raise RuntimeError(f"the expert fell short of {episodes_per_task} successes on tasks {short} of {name}")
     episodes = [ep for t in task_ids for ep in sorted(kept[t], key=lambda e: e.job.init_state)]
-    env_args = {"suite": s.name, "env_id": s.env_id, "obs_mode": obs_mode, "image_size": image_size, "noise": noise}
+    env_args = {"suite": name if env_id is None else None, "env_id": env_id or s.env_id, "noise": noise}
+    if env_id is None:
+        env_args.update(obs_mode=obs_mode, image_size=image_size)
     n = write_demos(out, episodes, env_args)
     return {"path": str(out), "demos": n, "failed_attempts": failures, "steps": sum(e.length for e in episodes)}

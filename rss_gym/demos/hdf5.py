@@ -59,7 +59,7 @@ def write_demos(path: str | Path, episodes: Iterable[Episode], env_args: dict) -
                     g.create_dataset("executed_actions", data=ep.executed_actions)
                 g.create_dataset("rewards", data=ep.rewards)
                 g.create_dataset("dones", data=ep.dones)
-                task = find_task(ep.job.suite, ep.job.task)
+                split = "train" if ep.job.env_id else find_task(ep.job.suite, ep.job.task).split
                 g.attrs.update(
                     num_samples=len(ep.actions),
                     instruction=ep.instruction,
@@ -68,7 +68,7 @@ def write_demos(path: str | Path, episodes: Iterable[Episode], env_args: dict) -
                     init_state=ep.job.init_state,
                     suite=ep.job.suite,
                 )
-                masks[task.split].append(name)
+                masks[split].append(name)
                 total += len(ep.actions)
                 n += 1
             data.attrs["env_args"] = json.dumps(env_args)

@@ -28,6 +28,7 @@ class EpisodeJob:
     record: bool = True
     frames: bool = False
     frame_size: int = 256
+    env_id: str | None = None  # an env other than a Tabletop suite (then ``suite`` is only a label)
 
 
 @dataclass
@@ -54,15 +55,18 @@ def _env(job: EpisodeJob):
     import rss_gym  # noqa: F401  (registers the envs in worker processes)
     from rss_gym.tasks import suite
 
-    key = (job.suite, job.obs_mode, job.image_size, job.frames, job.frame_size)
+    key = (job.env_id, job.suite, job.obs_mode, job.image_size, job.frames, job.frame_size)
     if key not in _ENVS:
-        _ENVS[key] = gym.make(
-            suite(job.suite).env_id,
-            obs_mode=job.obs_mode,
-            image_size=job.image_size,
-            render_mode="rgb_array" if job.frames else None,
-            render_size=(job.frame_size, job.frame_size),
-        )
+        if job.env_id is not None:
+            _ENVS[key] = gym.make(job.env_id, render_mode="rgb_array" if job.frames else None)
+        else:
+            _ENVS[key] = gym.make(
+                suite(job.suite).env_id,
+                obs_mode=job.obs_mode,
+                image_size=job.image_size,
+                render_mode="rgb_array" if job.frames else None,
+                render_size=(job.frame_size, job.frame_size),
+            )
     return _ENVS[key]
 
 
@@ -71,8 +75,11 @@ def run_expert_episode(job: EpisodeJob) -> Episode:
     from rss_gym.expert import expert
 
     env = _env(job)
-    noise_seed = zlib.crc32(f"{job.suite}/{job.task}/{job.init_state}/{job.seed}".encode())
-    obs, info = env.reset(seed=job.seed, options={"task": job.task, "init_state": job.init_state})
+    noise_seed = zlib.crc32(f"{job.env_id or job.suite}/{job.task}/{job.init_state}/{job.seed}".encode())
+    if job.env_id is None:
+        obs, info = env.reset(seed=job.seed, options={"task": job.task, "init_state": job.init_state})
+    else:  # no fixed initial states: the k-th episode of a task is the one of this seed
+        obs, info = env.reset(seed=noise_seed, options={"task": job.task})
     policy = expert(env, noise=job.noise, seed=noise_seed)
     keys = [k for k in obs if k != "instruction"]
     obs_log: dict[str, list] = {k: [] for k in keys}
