@@ -4,12 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-OPEN, CLOSE, HOLD = 1.0, -1.0, 0.0
-MAX_DELTA = 0.05
-
-
-def _move(grip, target, gripper, gain=1.0) -> np.ndarray:
-    return np.array([*np.clip((target - grip) / MAX_DELTA * gain, -1, 1), gripper])
+from rss_gym.envs.skills import CLOSE, HOLD, OPEN, PushSkill, move
 
 
 class FetchExpert:
@@ -28,6 +23,7 @@ class FetchExpert:
         if seed is not None:
             self.rng = np.random.default_rng(seed)
         self.phase, self.count = "approach", 0
+        self.pusher = PushSkill(push_height=0.0, safe_height=0.08, done_distance=0.01)
 
     def _site(self, name: str) -> np.ndarray:
         b = self.base
@@ -36,9 +32,9 @@ class FetchExpert:
     def act(self, obs=None) -> np.ndarray:
         grip, goal = self._site("robot0:grip"), self.base.goal.copy()
         if "Reach" in self.kind:
-            action = _move(grip, goal, HOLD)
+            action = move(grip, goal, HOLD)
         elif "Push" in self.kind:
-            action = self._push(grip, self._site("object0"), goal)
+            action = self.pusher.act(grip, self._site("object0"), goal[:2])
         else:
             action = self._pick_place(grip, self._site("object0"), goal)
         self.clean_action = np.clip(action, -1.0, 1.0).astype(np.float32)
@@ -46,53 +42,24 @@ class FetchExpert:
             action[:3] += self.rng.normal(0.0, self.noise, 3)
         return np.clip(action, -1.0, 1.0).astype(np.float32)
 
-    def _push(self, grip, obj, goal) -> np.ndarray:
-        to_goal = goal[:2] - obj[:2]
-        dist = np.linalg.norm(to_goal)
-        if dist < 0.01:
-            return _move(grip, grip, CLOSE)
-        u = to_goal / dist
-        push_z, safe_z = obj[2], obj[2] + 0.08
-        behind = np.array([*(obj[:2] - u * 0.05), push_z])
-        if self.phase in ("approach", "up"):
-            self.phase = "over" if grip[2] > safe_z - 0.015 else "up"
-            return _move(grip, np.array([grip[0], grip[1], safe_z]), CLOSE)
-        if self.phase == "over":
-            target = np.array([behind[0], behind[1], safe_z])
-            if np.linalg.norm((target - grip)[:2]) < 0.008:
-                self.phase = "down"
-            return _move(grip, target, CLOSE)
-        if self.phase == "down":
-            if np.linalg.norm((behind - grip)[:2]) > 0.02:
-                self.phase = "up"
-            elif abs(grip[2] - push_z) < 0.008:
-                self.phase = "push"
-            return _move(grip, behind, CLOSE)
-        rel = grip[:2] - obj[:2]
-        if abs(rel[0] * u[1] - rel[1] * u[0]) > 0.015 or -(rel @ u) < 0.02:
-            self.phase = "up"
-            return _move(grip, np.array([grip[0], grip[1], safe_z]), CLOSE)
-        target = np.array([*(obj[:2] - u * 0.025 + u * min(dist, 0.03)), push_z])
-        return _move(grip, target, CLOSE, gain=0.7)
-
     def _pick_place(self, grip, obj, goal) -> np.ndarray:
         if self.phase == "approach":
             target = obj + [0.0, 0.0, 0.08]
             if np.linalg.norm((target - grip)[:2]) < 0.008 and abs(target[2] - grip[2]) < 0.02:
                 self.phase = "descend"
-            return _move(grip, target, OPEN)
+            return move(grip, target, OPEN)
         if self.phase == "descend":
             if np.linalg.norm((obj - grip)[:2]) > 0.02:
                 self.phase = "approach"
             elif abs(obj[2] - grip[2]) < 0.006:
                 self.phase, self.count = "grasp", 0
-            return _move(grip, obj, OPEN)
+            return move(grip, obj, OPEN)
         if self.phase == "grasp":
             self.count += 1
             if self.count >= 4:
                 self.phase = "carry"
-            return _move(grip, obj, CLOSE)
+            return move(grip, obj, CLOSE)
         if np.linalg.norm(obj - grip) > 0.04:
             self.phase = "approach"
-            return _move(grip, grip + [0.0, 0.0, 0.05], OPEN)
-        return _move(grip, goal + (grip - obj), CLOSE)
+            return move(grip, grip + [0.0, 0.0, 0.05], OPEN)
+        return move(grip, goal + (grip - obj), CLOSE)

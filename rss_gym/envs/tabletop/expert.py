@@ -4,18 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from rss_gym.envs.skills import CLOSE, HOLD, OPEN, PushSkill, move
 from rss_gym.envs.tabletop import conditions
-from rss_gym.envs.tabletop.env import MAX_DELTA, TabletopEnv
+from rss_gym.envs.tabletop.env import TabletopEnv
 from rss_gym.envs.tabletop.scene import TABLE_TOP, object_spec
 
-OPEN, CLOSE, HOLD = 1.0, -1.0, 0.0
 LIFT_Z = TABLE_TOP + 0.2
 SAFE_Z = TABLE_TOP + 0.09
-
-
-def _move(grip: np.ndarray, target: np.ndarray, gripper: float, gain: float = 1.0) -> np.ndarray:
-    delta = np.clip((target - grip) / MAX_DELTA * gain, -1.0, 1.0)
-    return np.array([*delta, gripper])
 
 
 class _PickPlace:
@@ -39,32 +34,32 @@ class _PickPlace:
             near = np.linalg.norm((target - grip)[:2])
             if near < 0.008 and abs(target[2] - grip[2]) < 0.02 and e.finger_width() > 0.08:
                 self.phase = "descend"
-            return _move(grip, target, OPEN if near < 0.05 else HOLD)
+            return move(grip, target, OPEN if near < 0.05 else HOLD)
         if self.phase == "descend":
             if np.linalg.norm((obj - grip)[:2]) > 0.02:
                 self.phase = "approach"
             elif abs(obj[2] - grip[2]) < 0.008:
                 self.phase, self.count = "grasp", 0
-            return _move(grip, obj, OPEN)
+            return move(grip, obj, OPEN)
         if self.phase == "grasp":
             self.count += 1
             if self.count >= 4:
                 self.phase = "lift"
-            return _move(grip, obj, CLOSE)
+            return move(grip, obj, CLOSE)
         if np.linalg.norm(obj - grip) > 0.04 and self.phase in ("lift", "carry", "lower"):
             self.phase = "approach"  # dropped it: start over
-            return _move(grip, grip + [0.0, 0.0, 0.05], OPEN)
+            return move(grip, grip + [0.0, 0.0, 0.05], OPEN)
         if self.phase == "lift":
             target = np.array([grip[0], grip[1], LIFT_Z])
             if grip[2] > LIFT_Z - 0.02:
                 self.phase = "carry"
-            return _move(grip, target, CLOSE)
+            return move(grip, target, CLOSE)
         held = grip - obj  # where the object sits in the hand; aim the object, not the hand
         if self.phase == "carry":
             target = np.array([dest[0] + held[0], dest[1] + held[1], LIFT_Z])
             if np.linalg.norm((target - grip)[:2]) < 0.006:
                 self.phase, self.count = "lower", 0
-            return _move(grip, target, CLOSE)
+            return move(grip, target, CLOSE)
         if self.phase == "lower":
             # Aim a little below the release height, so that the switch to letting go comes in one
             # decisive step rather than at the end of a slow approach (clearer for cloning).
@@ -73,13 +68,13 @@ class _PickPlace:
             target = np.array([dest[0] + held[0], dest[1] + held[1], goal_z - 0.012 + held[2]])
             if obj[2] - goal_z < 0.006 or self.count > 25:
                 self.phase, self.count = "release", 0
-            return _move(grip, target, CLOSE)
+            return move(grip, target, CLOSE)
         if self.phase == "release":
             self.count += 1
             if self.count >= 3:
                 self.phase = "retreat"
-            return _move(grip, grip, OPEN)
-        return _move(grip, np.array([grip[0], grip[1], LIFT_Z]), OPEN)  # retreat
+            return move(grip, grip, OPEN)
+        return move(grip, np.array([grip[0], grip[1], LIFT_Z]), OPEN)  # retreat
 
 
 class _Press:
@@ -92,59 +87,26 @@ class _Press:
         e = self.env
         grip, cap = e.grip_pos(), e.pos(self.button)
         if e.button_on(self.button):
-            return _move(grip, np.array([grip[0], grip[1], LIFT_Z]), CLOSE)
+            return move(grip, np.array([grip[0], grip[1], LIFT_Z]), CLOSE)
         if self.phase == "approach":
             target = cap + [0.0, 0.0, 0.08]
             if np.linalg.norm((target - grip)[:2]) < 0.008 and abs(target[2] - grip[2]) < 0.02:
                 self.phase = "press"
-            return _move(grip, target, CLOSE)
-        return _move(grip, cap + [0.0, 0.0, -0.03], CLOSE, gain=0.6)
+            return move(grip, target, CLOSE)
+        return move(grip, cap + [0.0, 0.0, -0.03], CLOSE, gain=0.6)
 
 
 class _Push:
-    """Push ``obj`` along the table into ``zone`` with the closed gripper, re-aligning as needed."""
-
-    STANDOFF = 0.05
+    """Push ``obj`` along the table into ``zone`` (the shared push skill, at the Tabletop heights)."""
 
     def __init__(self, env: TabletopEnv, obj: str, zone: str):
-        self.env, self.obj, self.zone, self.phase = env, obj, zone, "up"
+        self.env, self.obj, self.zone = env, obj, zone
+        rest = object_spec(obj).rest_height
+        self.skill = PushSkill(push_height=0.02 - rest, safe_height=SAFE_Z - TABLE_TOP - rest)
 
     def act(self) -> np.ndarray:
         e = self.env
-        grip, obj = e.grip_pos(), e.pos(self.obj)
-        goal = e.zone_xy(self.zone)
-        to_goal = goal - obj[:2]
-        dist = np.linalg.norm(to_goal)
-        if dist < 0.012:
-            return _move(grip, np.array([grip[0], grip[1], SAFE_Z]), CLOSE)
-        u = to_goal / dist
-        push_z = TABLE_TOP + 0.02
-        behind = np.array([*(obj[:2] - u * self.STANDOFF), push_z])
-        if self.phase == "up":
-            if grip[2] > SAFE_Z - 0.015:
-                self.phase = "over"
-            return _move(grip, np.array([grip[0], grip[1], SAFE_Z]), CLOSE)
-        if self.phase == "over":
-            target = np.array([behind[0], behind[1], SAFE_Z])
-            if np.linalg.norm((target - grip)[:2]) < 0.008:
-                self.phase = "down"
-            return _move(grip, target, CLOSE)
-        if self.phase == "down":
-            if np.linalg.norm((behind - grip)[:2]) > 0.02:
-                self.phase = "up"
-            elif abs(grip[2] - push_z) < 0.008:
-                self.phase = "push"
-            return _move(grip, behind, CLOSE)
-        # push: stay on the line through the object towards the goal, behind the object
-        rel = grip[:2] - obj[:2]
-        lateral = abs(rel[0] * u[1] - rel[1] * u[0])
-        along = -(rel @ u)
-        if lateral > 0.015 or along < 0.02:
-            self.phase = "up"
-            return _move(grip, np.array([grip[0], grip[1], SAFE_Z]), CLOSE)
-        step = min(dist, 0.03)
-        target = np.array([*(obj[:2] - u * (self.STANDOFF - 0.025) + u * step), push_z])
-        return _move(grip, target, CLOSE, gain=0.7)
+        return self.skill.act(e.grip_pos(), e.pos(self.obj), e.zone_xy(self.zone))
 
 
 class TabletopExpert:
@@ -187,7 +149,7 @@ class TabletopExpert:
             self._step_index, self._skill = i, self._make_skill(steps[i][0].verb, steps[i][1])
         grip = self.env.grip_pos()
         if self._retreating and grip[2] < LIFT_Z - 0.02:
-            action = _move(grip, np.array([grip[0], grip[1], LIFT_Z]), HOLD)
+            action = move(grip, np.array([grip[0], grip[1], LIFT_Z]), HOLD)
         else:
             self._retreating = False
             action = self._skill.act()
