@@ -30,44 +30,69 @@ def linear(cond: torch.Tensor, null: torch.Tensor, gamma, formulation: str, resc
     return out
 
 
-def combine(
-    cond: Any, null: Any, gamma_for: GammaFn, formulation: str = "null", rescale: float = 0.0, log_std: bool = False
+def _steer_tree(
+    cond: Any, null: Any, b: int | None, gamma_for: GammaFn, formulation: str, rescale: float, log_std: bool
 ) -> Any:
-    """The steered output; ``gamma_for(x, is_categorical)`` gives the gamma for a leaf tensor ``x``."""
+    """Walk an output and build the steered one; with ``b``, ``cond`` is ONE output of batch 2B
+    whose first B rows are cond and the rest null (``null`` is then unused)."""
+
+    def leaves(c: torch.Tensor, n: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
+        if b is None:
+            return c, n
+        if c.dim() == 0 or c.shape[0] != 2 * b:
+            raise TypeError(f"output of shape {tuple(c.shape)} has no batch of {2 * b}")
+        return c[:b], c[b:]
+
+    def lin(c, n, categorical: bool = False, rescale_: float = rescale) -> torch.Tensor:
+        c, n = leaves(c, n)
+        return linear(c, n, gamma_for(c, categorical), formulation, rescale_)
+
+    def part(n, name):
+        return None if n is None else getattr(n, name)
 
     def rec(c, n):
         if isinstance(c, torch.Tensor):
-            if not c.is_floating_point():
-                return c
-            return linear(c, n, gamma_for(c, False), formulation, rescale)
+            return lin(c, n) if c.is_floating_point() else leaves(c, n)[0]
         if isinstance(c, Independent):
-            return Independent(rec(c.base_dist, n.base_dist), c.reinterpreted_batch_ndims, validate_args=False)
+            return Independent(rec(c.base_dist, part(n, "base_dist")), c.reinterpreted_batch_ndims, validate_args=False)
         if isinstance(c, TransformedDistribution):
-            return TransformedDistribution(rec(c.base_dist, n.base_dist), c.transforms, validate_args=False)
+            return TransformedDistribution(rec(c.base_dist, part(n, "base_dist")), c.transforms, validate_args=False)
         if isinstance(c, Normal):
-            loc = linear(c.loc, n.loc, gamma_for(c.loc, False), formulation, rescale)
             if log_std:
-                scale = linear(c.scale.log(), n.scale.log(), gamma_for(c.scale, False), formulation, 0.0).exp()
+                scale = lin(c.scale.log(), None if n is None else n.scale.log(), rescale_=0.0).exp()
             else:
-                scale = c.scale
-            return Normal(loc, scale, validate_args=False)
+                scale = leaves(c.scale, part(n, "scale"))[0]
+            return Normal(lin(c.loc, part(n, "loc")), scale, validate_args=False)
         if isinstance(c, Categorical):
-            logits = linear(c.logits, n.logits, gamma_for(c.logits, True), formulation, 0.0)
-            return Categorical(logits=logits, validate_args=False)
+            return Categorical(
+                logits=lin(c.logits, part(n, "logits"), categorical=True, rescale_=0.0), validate_args=False
+            )
         if isinstance(c, Distribution):
             raise TypeError(
                 f"cannot steer a {type(c).__name__}; supported: Normal, Independent, Categorical, TransformedDistribution"
             )
         if isinstance(c, Mapping):
-            return type(c)({k: rec(c[k], n[k]) for k in c})
-        if isinstance(c, tuple):
-            items = [rec(a, b) for a, b in zip(c, n, strict=True)]
+            return type(c)({k: rec(v, None if n is None else n[k]) for k, v in c.items()})
+        if isinstance(c, tuple | list):
+            items = [
+                rec(v, None if n is None else w)
+                for v, w in zip(c, n if n is not None else [None] * len(c), strict=True)
+            ]
+            if isinstance(c, list):
+                return items
             return type(c)(*items) if hasattr(c, "_fields") else tuple(items)
-        if isinstance(c, list):
-            return [rec(a, b) for a, b in zip(c, n, strict=True)]
+        if b is not None:
+            raise TypeError(f"cannot split an output of type {type(c).__name__}")
         return c
 
     return rec(cond, null)
+
+
+def combine(
+    cond: Any, null: Any, gamma_for: GammaFn, formulation: str = "null", rescale: float = 0.0, log_std: bool = False
+) -> Any:
+    """The steered output; ``gamma_for(x, is_categorical)`` gives the gamma for a leaf tensor ``x``."""
+    return _steer_tree(cond, null, None, gamma_for, formulation, rescale, log_std)
 
 
 def combine_halves(
@@ -77,42 +102,7 @@ def combine_halves(
 
     Builds only the steered result (no intermediate cond / null distributions): the fast path.
     """
-
-    def halves(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        if x.dim() == 0 or x.shape[0] != 2 * b:
-            raise TypeError(f"output of shape {tuple(x.shape)} has no batch of {2 * b}")
-        return x[:b], x[b:]
-
-    def lin(x: torch.Tensor, categorical: bool = False, rescale_: float = rescale) -> torch.Tensor:
-        c, n = halves(x)
-        return linear(c, n, gamma_for(c, categorical), formulation, rescale_)
-
-    def rec(o):
-        if isinstance(o, torch.Tensor):
-            return lin(o) if o.is_floating_point() else halves(o)[0]
-        if isinstance(o, Independent):
-            return Independent(rec(o.base_dist), o.reinterpreted_batch_ndims, validate_args=False)
-        if isinstance(o, TransformedDistribution):
-            return TransformedDistribution(rec(o.base_dist), o.transforms, validate_args=False)
-        if isinstance(o, Normal):
-            scale = lin(o.scale.log(), rescale_=0.0).exp() if log_std else halves(o.scale)[0]
-            return Normal(lin(o.loc), scale, validate_args=False)
-        if isinstance(o, Categorical):
-            return Categorical(logits=lin(o.logits, categorical=True, rescale_=0.0), validate_args=False)
-        if isinstance(o, Distribution):
-            raise TypeError(
-                f"cannot steer a {type(o).__name__}; supported: Normal, Independent, Categorical, TransformedDistribution"
-            )
-        if isinstance(o, Mapping):
-            return type(o)({k: rec(v) for k, v in o.items()})
-        if isinstance(o, tuple):
-            items = [rec(v) for v in o]
-            return type(o)(*items) if hasattr(o, "_fields") else tuple(items)
-        if isinstance(o, list):
-            return [rec(v) for v in o]
-        raise TypeError(f"cannot split an output of type {type(o).__name__}")
-
-    return rec(out)
+    return _steer_tree(out, None, b, gamma_for, formulation, rescale, log_std)
 
 
 def first_tensor(x: Any) -> torch.Tensor | None:
