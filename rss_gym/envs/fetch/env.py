@@ -12,6 +12,7 @@ import numpy as np
 import yaml
 
 from rss_gym.envs.composed import ComposedEnv
+from rss_gym.envs.task_choice import task_index
 from rss_gym.wrappers.language_conditioned import LanguageConditioned
 
 BASES = ("FetchReach", "FetchPush", "FetchPickAndPlace", "FetchSlide")
@@ -38,15 +39,7 @@ class RegionGoal(gym.Wrapper):
         self.region = self.region_names[0]
 
     def _index(self, task: int | str) -> int:
-        if isinstance(task, int) and 0 <= task < len(self.region_names):
-            return task
-        if isinstance(task, str):
-            for i, name in enumerate(self.region_names):
-                if task in (name, self.instruction_for(name)):
-                    return i
-        raise ValueError(
-            f"unknown task {task!r} of {self.base}; valid: 0..{len(self.region_names) - 1} or {self.region_names}"
-        )
+        return task_index(task, {n: [self.instruction_for(n)] for n in self.region_names}, self.base)
 
     def instruction_for(self, region: str) -> str:
         return fetch_table()["envs"][self.base]["template"].format(region=region)

@@ -11,6 +11,7 @@ import gymnasium as gym
 import yaml
 
 from rss_gym.envs.composed import ComposedEnv
+from rss_gym.envs.task_choice import task_index
 from rss_gym.wrappers.language_conditioned import LanguageConditioned
 
 
@@ -30,13 +31,7 @@ class KitchenSubtask(gym.Wrapper):
         self.instruction = kitchen_tasks()[self.subtask][0]
 
     def _index(self, task: int | str) -> int:
-        if isinstance(task, int) and 0 <= task < len(self.names):
-            return task
-        if isinstance(task, str):
-            for i, name in enumerate(self.names):
-                if task == name or task in kitchen_tasks()[name]:
-                    return i
-        raise ValueError(f"unknown FrankaKitchen task {task!r}; valid: 0..{len(self.names) - 1} or {self.names}")
+        return task_index(task, kitchen_tasks(), "FrankaKitchen")
 
     def _info(self, info: dict) -> dict:
         done = self.subtask in info.get("episode_task_completions", [])

@@ -11,6 +11,7 @@ import numpy as np
 import yaml
 from gymnasium import spaces
 
+from rss_gym.envs.task_choice import task_index
 from rss_gym.instruction_space import instruction_space
 
 
@@ -54,13 +55,7 @@ class MetaWorldMT10LangEnv(gym.Env):
         self.task_name, self.instruction = self.names[0], mt10_tasks()[self.names[0]][0]
 
     def _index(self, task: int | str) -> int:
-        if isinstance(task, int) and 0 <= task < len(self.names):
-            return task
-        if isinstance(task, str):
-            for i, name in enumerate(self.names):
-                if task == name or task in mt10_tasks()[name]:
-                    return i
-        raise ValueError(f"unknown MT10 task {task!r}; valid: 0..{len(self.names) - 1} or {self.names}")
+        return task_index(task, mt10_tasks(), "MT10")
 
     def sawyer(self, name: str | None = None):
         """The Meta-World env of a task (made on first use)."""
