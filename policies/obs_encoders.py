@@ -15,6 +15,10 @@ class StateEncoder(nn.Module):
         self.register_buffer("std", torch.ones(state_dim))
         self.net = nn.Sequential(nn.Linear(state_dim, out_dim), nn.SiLU(), nn.Linear(out_dim, out_dim))
 
+    @property
+    def fitted(self) -> bool:
+        return bool((self.mean != 0).any() or (self.std != 1).any())
+
     def fit(self, states: torch.Tensor) -> None:
         self.mean.copy_(states.mean(0))
         self.std.copy_(states.std(0).clamp(min=1e-3))

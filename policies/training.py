@@ -94,7 +94,7 @@ def train_bc(
         if isinstance(demos, DemoDataset)
         else DemoDataset(demos, obs_keys=keys, action_horizon=policy.config.horizon)
     )
-    if policy.state_encoder is not None:
+    if policy.state_encoder is not None and not policy.state_encoder.fitted:  # fine-tuning keeps its statistics
         policy.state_encoder.fit(torch.as_tensor(np.concatenate([d.obs["state"] for d in data.demos])).float())
     hoods = None
     if cfg.mcsi_k > 0:

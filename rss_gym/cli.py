@@ -192,5 +192,118 @@ def paraphrase(suite_name, teacher_name, k, variant, out, seed, path, base_url, 
     click.echo(f"wrote {len(table)} neighbourhoods of {k} {variant} rewrites from {teacher!r} to {out}")
 
 
+@main.command()
+@click.option(
+    "--quick", "preset", flag_value="quick", default=True, help="the quick preset (default; ~15 min on 2 cores)"
+)
+@click.option("--full", "preset", flag_value="full", help="the paper's protocol (50 episodes per task)")
+@click.option(
+    "--config",
+    "config_path",
+    default=None,
+    type=click.Path(exists=True, dir_okay=False),
+    help="YAML merged over the preset",
+)
+@click.option("--name", default=None, help="run name (default: the preset's name)")
+@click.option(
+    "--runs", default="runs", show_default=True, type=click.Path(file_okay=False), help="where runs/<name>/ goes"
+)
+@click.option("--resume", is_flag=True, help="finish an interrupted run (same config), losing and repeating nothing")
+@click.option("--backend", default="local", show_default=True, type=click.Choice(["local", "ray"]))
+@click.option("--address", default=None, help="Ray cluster address (default: start a local one)")
+@click.option("--workers", default=None, type=int, help="local processes (default: one per core)")
+def benchmark(preset, config_path, name, runs, resume, backend, address, workers) -> None:
+    """Collect demos, train base and MCSI policies, evaluate {base, +RAS, +MCSI, +RAS & MCSI}, report."""
+    from rss_gym.benchmark import load_config, run_benchmark
+
+    overrides = {} if workers is None else {"workers": workers}
+    config = load_config(config_path, preset=preset, **overrides)
+    run_dir = Path(runs) / (name or config["preset"])
+    report = run_benchmark(config, run_dir, resume=resume, backend=backend, address=address, log=click.echo)
+    click.echo(f"report: {report}")
+
+
+def _csv(value: str, cast=str) -> list:
+    return [cast(v.strip()) for v in value.split(",") if v.strip()]
+
+
+@main.command("eval")
+@click.option("--policy", "source", required=True, help="checkpoint dir, sb3:FILE.zip, or module:function")
+@click.option("--suites", "suite_names", default="goal", show_default=True, help="comma-separated suites or 'all'")
+@click.option(
+    "--perturbations",
+    default="Origin,Blank,M4,Simple",
+    show_default=True,
+    help="column labels (Origin, M2, R1, ...) or specs",
+)
+@click.option("--gammas", default="1.0,1.5", show_default=True, help="steering coefficients (1.0: unsteered)")
+@click.option("--episodes", default=5, show_default=True, type=int, help="episodes per task and cell")
+@click.option("--flow-steps", default=None, type=int, help="denoising steps for a flow policy")
+@click.option(
+    "--out", required=True, type=click.Path(file_okay=False), help="run directory for results.jsonl and report.md"
+)
+@click.option("--seed", default=0, show_default=True, type=int)
+@click.option("--batch", default=10, show_default=True, type=int, help="episodes in lockstep per policy call")
+@click.option("--resume", is_flag=True)
+@click.option("--backend", default="local", show_default=True, type=click.Choice(["local", "ray"]))
+@click.option("--address", default=None)
+@click.option("--workers", default=None, type=int)
+def eval_(
+    source,
+    suite_names,
+    perturbations,
+    gammas,
+    episodes,
+    flow_steps,
+    out,
+    seed,
+    batch,
+    resume,
+    backend,
+    address,
+    workers,
+):
+    """Evaluate any policy under perturbations and steering coefficients; write results and a report."""
+    from rss_gym.benchmark.execution import execute
+    from rss_gym.benchmark.pipeline import versions
+    from rss_gym.benchmark.plan import eval_units
+    from rss_gym.benchmark.policy_source import load_actor
+    from rss_gym.benchmark.report import write_report
+    from rss_gym.benchmark.results import ResultsLog
+
+    if ":" not in source or Path(source).is_dir():
+        source = str(Path(source.removeprefix("ckpt:")).resolve())
+    load_actor(source)  # fail here, with its message, rather than in every worker
+    labels, gamma_list = _csv(perturbations), _csv(gammas, float)
+    units = eval_units(source, _suites(suite_names), labels, gamma_list, episodes, seed, batch, flow_steps)
+    run_dir = Path(out)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    results_path = run_dir / "results.jsonl"
+    if results_path.exists() and not resume:
+        raise click.UsageError(f"{results_path} exists; pass --resume to finish it or choose another --out")
+    steered = [g for g in gamma_list if g != 1.0]
+    meta = {
+        "name": run_dir.name, "preset": "eval", "seed": seed, "gamma": steered[0] if steered else 1.0,
+        "policy": source, "columns": {"destructive": [x for x in labels if not x.startswith("R")],
+                                      "obfuscated": [x for x in labels if x.startswith("R")]},
+        "config": {"suites": suite_names, "perturbations": labels, "gammas": gamma_list, "episodes": episodes},
+        "versions": versions(), "command": sys.argv,
+    }  # fmt: skip
+    (run_dir / "run.json").write_text(json.dumps(meta, indent=2) + "\n")
+    with ResultsLog(results_path) as log:
+        summary = execute(units, log, backend=backend, workers=workers, address=address)
+    click.echo(json.dumps(summary))
+    click.echo(f"report: {write_report(run_dir)}")
+
+
+@main.command()
+@click.argument("run_dir", type=click.Path(exists=True, file_okay=False))
+def report(run_dir) -> None:
+    """Rebuild RUN_DIR/report.md and its plots from RUN_DIR/results.jsonl."""
+    from rss_gym.benchmark.report import write_report
+
+    click.echo(f"wrote {write_report(run_dir)}")
+
+
 if __name__ == "__main__":
     sys.exit(main())

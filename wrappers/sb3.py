@@ -15,6 +15,40 @@ from torch import nn
 ENCODINGS = ("minilm", "tokens")
 
 
+class InstructionEncoder:
+    """An instruction as a Box value: its MiniLM embedding, or its hashed token ids (padded)."""
+
+    def __init__(self, encoding: str = "minilm", max_tokens: int = 32):
+        if encoding not in ENCODINGS:
+            raise ValueError(f"unknown encoding {encoding!r}; valid encodings: {list(ENCODINGS)}")
+        self.encoding, self.max_tokens = encoding, max_tokens
+        if encoding == "minilm":
+            from rss_gym.policies.text_encoders import MiniLMEncoder
+
+            self.text = MiniLMEncoder()
+            self.space = spaces.Box(-1.0, 1.0, (MiniLMEncoder.dim,), np.float32)
+        else:
+            from rss_gym.policies.text_encoders import HashingTextEncoder
+
+            self.text = HashingTextEncoder(max_tokens=max_tokens)
+            self.space = spaces.Box(0, self.text.buckets + 1, (max_tokens,), np.int64)
+
+    @classmethod
+    def for_space(cls, space: spaces.Box) -> InstructionEncoder:
+        """The encoder that produced values of ``space`` (a model's ``observation_space["instruction"]``)."""
+        if np.issubdtype(space.dtype, np.integer):
+            return cls("tokens", max_tokens=space.shape[0])
+        return cls("minilm")
+
+    def __call__(self, text: str) -> np.ndarray:
+        if self.encoding == "minilm":
+            return self.text.encode_numpy([text])[0].astype(np.float32)
+        ids = self.text.token_ids(text)[: self.max_tokens]
+        out = np.full(self.max_tokens, self.text.PAD, dtype=np.int64)
+        out[: len(ids)] = ids
+        return out
+
+
 class InstructionEncoding(gym.ObservationWrapper, gym.utils.RecordConstructorArgs):
     """Turns ``obs["instruction"]`` into a Box SB3 accepts: MiniLM embeddings or hashed token ids.
 
@@ -35,31 +69,15 @@ class InstructionEncoding(gym.ObservationWrapper, gym.utils.RecordConstructorArg
             self, encoding=encoding, null_prob=null_prob, max_tokens=max_tokens, seed=seed
         )
         gym.ObservationWrapper.__init__(self, env)
-        if encoding not in ENCODINGS:
-            raise ValueError(f"unknown encoding {encoding!r}; valid encodings: {list(ENCODINGS)}")
         self.encoding, self.null_prob, self.max_tokens = encoding, null_prob, max_tokens
-        if encoding == "minilm":
-            from rss_gym.policies.text_encoders import MiniLMEncoder
-
-            self.encoder = MiniLMEncoder()
-            box = spaces.Box(-1.0, 1.0, (MiniLMEncoder.dim,), np.float32)
-        else:
-            from rss_gym.policies.text_encoders import HashingTextEncoder
-
-            self.encoder = HashingTextEncoder(max_tokens=max_tokens)
-            box = spaces.Box(0, self.encoder.buckets + 1, (max_tokens,), np.int64)
-        self.observation_space = spaces.Dict({**env.observation_space.spaces, "instruction": box})
+        self.encoder = InstructionEncoder(encoding, max_tokens)
+        self.observation_space = spaces.Dict({**env.observation_space.spaces, "instruction": self.encoder.space})
         self.null_encoding = self.encode("")
         self._rng = np.random.default_rng(seed)
         self._dropped = False
 
     def encode(self, text: str) -> np.ndarray:
-        if self.encoding == "minilm":
-            return self.encoder.encode_numpy([text])[0].astype(np.float32)
-        ids = self.encoder.token_ids(text)[: self.max_tokens]
-        out = np.full(self.max_tokens, self.encoder.PAD, dtype=np.int64)
-        out[: len(ids)] = ids
-        return out
+        return self.encoder(text)
 
     def reset(self, *, seed=None, options=None):
         if seed is not None:

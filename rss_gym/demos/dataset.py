@@ -25,10 +25,19 @@ class DemoDataset:
         obs_keys: tuple[str, ...] = ("state",),
         action_horizon: int = 1,
         tasks: set[int] | None = None,
+        max_per_task: int | None = None,
     ):
         if action_horizon < 1:
             raise ValueError(f"action_horizon must be >= 1, got {action_horizon}")
         self.demos = [d for d in read_demos(path, split, obs_keys) if tasks is None or d.task_index in tasks]
+        if max_per_task is not None:  # the first demos of each task, e.g. for few-shot adaptation
+            counts: dict[int, int] = {}
+            kept = []
+            for d in self.demos:
+                counts[d.task_index] = counts.get(d.task_index, 0) + 1
+                if counts[d.task_index] <= max_per_task:
+                    kept.append(d)
+            self.demos = kept
         if not self.demos:
             raise ValueError(f"no demos in {path} for split={split!r}, tasks={tasks}")
         self.obs_keys, self.horizon = obs_keys, action_horizon

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+import traceback
 import zlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -18,6 +19,17 @@ ActFn = Callable[[dict[str, Any]], np.ndarray]
 
 
 @dataclass(frozen=True)
+class EpisodeSpec:
+    """One evaluation episode: a task's fixed initial state under a perturbation (spec string)."""
+
+    suite: str
+    task: int
+    init_state: int
+    perturbation: str = "origin"  # a perturbation or composition, e.g. "mask:p=0.2"
+    seed: int = 0  # seeds the perturbation's draws (and the env's reset)
+
+
+@dataclass(frozen=True)
 class EpisodeResult:
     suite: str
     task: int
@@ -29,10 +41,137 @@ class EpisodeResult:
     success: bool
     steps: int
     seconds: float
+    seed: int = 0
+    error: str | None = None
 
 
-def _episode_seed(suite: str, task: int, k: int, perturbation: str, seed: int) -> int:
+def episode_seed(suite: str, task: int, k: int, perturbation: str, seed: int) -> int:
+    """The seed of one episode: a function of what it is, not of when or where it runs."""
     return zlib.crc32(f"{suite}/{task}/{k}/{perturbation}/{seed}".encode())
+
+
+class EnvPool:
+    """Envs of each suite, made once and reused across batches (making one costs ~35 ms)."""
+
+    def __init__(self, obs_mode: str = "state"):
+        self.obs_mode, self._free, self._all = obs_mode, {}, []
+
+    def take(self, suite: str, perturbation: str) -> gym.Env:
+        from rss_gym.wrappers import InstructionNoise
+
+        free = self._free.setdefault(suite, [])
+        base = free.pop() if free else gym.make(get_suite(suite).env_id, obs_mode=self.obs_mode)
+        if base not in self._all:
+            self._all.append(base)
+        return InstructionNoise(base, perturbation)
+
+    def give_back(self, suite: str, env: gym.Env) -> None:
+        self._free.setdefault(suite, []).append(env.env)
+
+    def close(self) -> None:
+        for e in self._all:
+            e.close()
+        self._all, self._free = [], {}
+
+
+def _error(e: BaseException) -> str:
+    return f"{type(e).__name__}: {e} | " + traceback.format_exc(limit=3).strip().splitlines()[-1]
+
+
+def run_episodes(
+    act: ActFn,
+    specs: Sequence[EpisodeSpec],
+    num_envs: int = 8,
+    pool: EnvPool | None = None,
+    on_result: Callable[[EpisodeSpec, EpisodeResult], None] | None = None,
+    progress: bool = False,
+) -> list[EpisodeResult]:
+    """Run ``act`` (a batch of observations -> (N, action_dim) actions) on ``specs``, in order.
+
+    ``num_envs`` episodes run in lockstep, one policy call per step for all of them. The results
+    depend only on the specs and their order (and on the policy being deterministic given its
+    batch), so the same list gives the same results. An exception in an episode's env, or in
+    the policy call, ends the episodes it touches with ``error`` set and ``success=False``.
+    Returns one result per spec, in the order of ``specs``.
+    """
+    own_pool = pool is None
+    pool = pool or EnvPool()
+    queue = list(enumerate(specs))
+    slots: list[dict | None] = [None] * min(num_envs, len(queue))
+    results: list[EpisodeResult | None] = [None] * len(specs)
+    bar = tqdm(total=len(specs), disable=not progress, desc="eval", unit="ep")
+
+    def finish(i: int, success: bool, instruction: str, error: str | None = None) -> None:
+        s = slots[i]
+        spec = s["spec"]
+        r = EpisodeResult(
+            suite=spec.suite,
+            task=spec.task,
+            task_id=s["info"].get("task_id", ""),
+            init_state=spec.init_state,
+            perturbation=spec.perturbation,
+            instruction=instruction,
+            instruction_original=s["info"].get("instruction_original", ""),
+            success=success,
+            steps=s["steps"],
+            seconds=time.perf_counter() - s["t0"],
+            seed=spec.seed,
+            error=error,
+        )
+        results[s["index"]] = r
+        if on_result is not None:
+            on_result(spec, r)
+        pool.give_back(spec.suite, s["env"])
+        slots[i] = None
+        bar.update(1)
+
+    def start(i: int) -> None:
+        while queue:
+            index, spec = queue.pop(0)
+            env = pool.take(spec.suite, spec.perturbation)
+            slots[i] = {"index": index, "spec": spec, "env": env, "steps": 0, "t0": time.perf_counter(), "info": {}}
+            try:
+                obs, info = env.reset(seed=spec.seed, options={"task": spec.task, "init_state": spec.init_state})
+            except Exception as e:  # noqa: BLE001 - recorded in the episode's row
+                finish(i, False, "", _error(e))
+                continue
+            slots[i].update(obs=obs, info=info)
+            return
+
+    for i in range(len(slots)):
+        start(i)
+    while any(s is not None for s in slots):
+        live = [i for i, s in enumerate(slots) if s is not None]
+        first = slots[live[0]]["obs"]
+        batch = {"instruction": [slots[i]["obs"]["instruction"] for i in live]}
+        for key in first:
+            if key != "instruction":
+                batch[key] = np.stack([slots[i]["obs"][key] for i in live])
+        try:
+            actions = np.asarray(act(batch))
+        except Exception as e:  # noqa: BLE001 - the policy failed on this batch: end its episodes
+            message = _error(e)
+            for i in live:
+                finish(i, False, slots[i]["obs"]["instruction"], message)
+                start(i)
+            continue
+        for j, i in enumerate(live):
+            s = slots[i]
+            try:
+                obs, _, terminated, truncated, info = s["env"].step(actions[j])
+            except Exception as e:  # noqa: BLE001
+                finish(i, False, s["obs"]["instruction"], _error(e))
+                start(i)
+                continue
+            s["steps"] += 1
+            s["obs"], s["info"] = obs, info
+            if terminated or truncated:
+                finish(i, bool(info["is_success"]), obs["instruction"])
+                start(i)
+    bar.close()
+    if own_pool:
+        pool.close()
+    return results  # type: ignore[return-value]
 
 
 def evaluate(
@@ -52,63 +191,18 @@ def evaluate(
     Each episode's initial state and instruction perturbation depend only on (suite, task,
     initial state, perturbation, seed), so results do not depend on ``num_envs``.
     """
-    from rss_gym.wrappers import InstructionNoise
+    from rss_gym.language.registry import format_spec
 
     s = get_suite(suite)
+    spec = format_spec(perturbation, perturbation_params or {})
     task_ids = list(range(len(s.tasks))) if tasks is None else list(tasks)
-    jobs = [(t, k) for t in task_ids for k in range(episodes_per_task)]
-    params = perturbation_params or {}
-    envs = [
-        InstructionNoise(gym.make(s.env_id, obs_mode=obs_mode), perturbation, **params)
-        for _ in range(min(num_envs, len(jobs)))
+    specs = [
+        EpisodeSpec(s.name, t, k, spec, episode_seed(s.name, t, k, perturbation, seed))
+        for t in task_ids
+        for k in range(episodes_per_task)
     ]
-    running: list[dict | None] = [None] * len(envs)
-    obs: list[Any] = [None] * len(envs)
-    results: list[EpisodeResult] = []
-    bar = tqdm(total=len(jobs), disable=not progress, desc=f"eval {suite} {perturbation}")
-
-    def start(i: int) -> None:
-        t, k = jobs.pop(0)
-        o, info = envs[i].reset(
-            seed=_episode_seed(suite, t, k, perturbation, seed), options={"task": t, "init_state": k}
-        )
-        obs[i] = o
-        running[i] = {"task": t, "k": k, "steps": 0, "t0": time.perf_counter(), "info": info}
-
-    for i in range(len(envs)):
-        start(i)
-    while any(r is not None for r in running):
-        live = [i for i, r in enumerate(running) if r is not None]
-        batch = {"instruction": [obs[i]["instruction"] for i in live]}
-        for key in obs[live[0]]:
-            if key != "instruction":
-                batch[key] = np.stack([obs[i][key] for i in live])
-        actions = np.asarray(act(batch))
-        for j, i in enumerate(live):
-            o, _, terminated, truncated, info = envs[i].step(actions[j])
-            r = running[i]
-            r["steps"] += 1
-            obs[i] = o
-            if terminated or truncated:
-                results.append(
-                    EpisodeResult(
-                        suite=s.name,
-                        task=r["task"],
-                        task_id=info["task_id"],
-                        init_state=r["k"],
-                        perturbation=perturbation,
-                        instruction=o["instruction"],
-                        instruction_original=info["instruction_original"],
-                        success=bool(info["is_success"]),
-                        steps=r["steps"],
-                        seconds=time.perf_counter() - r["t0"],
-                    )
-                )
-                bar.update(1)
-                running[i] = None
-                if jobs:
-                    start(i)
-    bar.close()
-    for e in envs:
-        e.close()
-    return sorted(results, key=lambda e: (e.task, e.init_state))
+    pool = EnvPool(obs_mode)
+    try:
+        return run_episodes(act, specs, num_envs, pool, progress=progress)
+    finally:
+        pool.close()

@@ -110,6 +110,15 @@ def parse_spec(spec: str) -> list[tuple[str, dict[str, Any]]]:
     return steps
 
 
+def format_spec(name: str, params: dict[str, Any] | None = None) -> str:
+    """``("mask", {"p": 0.2})`` -> ``"mask:p=0.2"``, the inverse of :func:`parse_spec` for one step."""
+    if not params:
+        return name
+    if "+" in name or ":" in name:
+        raise ValueError(f"give a composition's parameters inline, e.g. 'r1+mask:p=0.2', not as keywords: {params}")
+    return name + ":" + ",".join(f"{k}={v}" for k, v in sorted(params.items()))
+
+
 def resolve(spec: str, params: dict[str, Any] | None = None) -> list[tuple[Perturbation, dict[str, Any]]]:
     """The perturbations of a spec, each with its parameters (``params`` go to a single one)."""
     steps = parse_spec(spec)

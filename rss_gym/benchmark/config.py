@@ -1,0 +1,126 @@
+"""The benchmark's configuration: a preset YAML (quick.yaml, full.yaml) with a user's file merged over it."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+PRESETS = ("quick", "full")
+
+# The paper's column labels and the perturbation each stands for.
+PERTURBATION_LABELS = {
+    "Origin": "origin",
+    "Multi": "multi",
+    "Blank": "blank",
+    "Rand": "rand",
+    "M2": "mask:p=0.2",
+    "M4": "mask:p=0.4",
+    "M6": "mask:p=0.6",
+    "M8": "mask:p=0.8",
+    "Simple": "simple",
+    "R0": "r0",
+    "R1": "r1",
+    "R2": "r2",
+    "R3": "r3",
+    "R4": "r4",
+}
+TRAININGS = ("plain", "mcsi")
+
+
+def _preset(name: str) -> dict[str, Any]:
+    return yaml.safe_load((Path(__file__).with_name(f"{name}.yaml")).read_text())
+
+
+def _merge(base: dict, over: dict, where: str = "") -> dict:
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        if key not in base:
+            raise ValueError(f"unknown config key {where + key!r}; valid keys here: {sorted(base)}")
+        if isinstance(base[key], dict) and isinstance(value, dict):
+            out[key] = _merge(base[key], value, f"{where}{key}.")
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def perturbation_spec(label: str) -> str:
+    """The perturbation spec of a column label (``"M2"`` -> ``"mask:p=0.2"``); a spec stands for itself."""
+    if label in PERTURBATION_LABELS:
+        return PERTURBATION_LABELS[label]
+    from rss_gym.language.registry import parse_spec
+
+    try:
+        parse_spec(label)
+    except ValueError as e:
+        raise ValueError(
+            f"unknown perturbation {label!r}; valid labels: {list(PERTURBATION_LABELS)}, or a spec ({e})"
+        ) from None
+    return label
+
+
+def load_config(path: str | Path | None = None, preset: str = "quick", **overrides: Any) -> dict[str, Any]:
+    """The preset's config with the file at ``path`` (if any) and ``overrides`` merged over it, validated."""
+    user: dict[str, Any] = {}
+    if path is not None:
+        user = yaml.safe_load(Path(path).read_text()) or {}
+        if not isinstance(user, dict):
+            raise ValueError(f"{path}: a benchmark config is a mapping, got {type(user).__name__}")
+        preset = user.get("preset", preset)
+    if preset not in PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; valid presets: {list(PRESETS)}")
+    config = _preset("quick")
+    if preset != "quick":
+        config = _merge(config, _preset(preset))
+    config = _merge(config, user)
+    config = _merge(config, overrides)
+    validate(config)
+    return config
+
+
+def validate(config: dict[str, Any]) -> None:
+    from rss_gym.policies.base import HEADS, TEXT_ENCODERS
+    from rss_gym.tasks import suite
+
+    for name in config["suites"]:
+        suite(name)  # raises, naming the valid suites
+    if config["policy"]["head"] not in HEADS:
+        raise ValueError(f"unknown policy.head {config['policy']['head']!r}; valid heads: {list(HEADS)}")
+    if config["policy"]["text_encoder"] not in TEXT_ENCODERS:
+        raise ValueError(
+            f"unknown policy.text_encoder {config['policy']['text_encoder']!r}; valid: {list(TEXT_ENCODERS)}"
+        )
+    if config["eval"]["gamma"] <= 1.0:
+        raise ValueError(f"eval.gamma must be > 1 (1 is no steering), got {config['eval']['gamma']}")
+    for key in ("episodes_per_task", "batch"):
+        if int(config["eval"][key]) < 1:
+            raise ValueError(f"eval.{key} must be >= 1, got {config['eval'][key]}")
+    ex = config["experiments"]
+    for name in ("destructive", "obfuscated"):
+        if ex.get(name):
+            for s in ex[name]["suites"]:
+                suite(s)
+            for label in ex[name]["perturbations"]:
+                perturbation_spec(label)
+    for name in ("ood", "gamma", "flow_steps"):
+        if ex.get(name):
+            suite(ex[name]["suite"])
+    if ex.get("gamma"):
+        bad = [t for t in ex["gamma"]["trainings"] if t not in TRAININGS]
+        if bad:
+            raise ValueError(f"unknown experiments.gamma.trainings {bad}; valid: {list(TRAININGS)}")
+    if ex.get("ood"):
+        heldout = [t for t in _tasks(ex["ood"]["suite"]) if t.split == "heldout"]
+        if not heldout:
+            raise ValueError(f"suite {ex['ood']['suite']!r} holds out no task for the OOD experiment")
+    workers = config.get("workers")
+    if workers is not None and int(workers) < 1:
+        raise ValueError(f"workers must be >= 1 or null, got {workers}")
+
+
+def _tasks(suite_name: str):
+    from rss_gym.tasks import tasks
+
+    return tasks(suite_name)

@@ -1,0 +1,162 @@
+"""Running the plan's work units: in this process, on a pool of local processes, or on a Ray cluster.
+
+A unit runs its episodes in lockstep with one batched policy call per step (see
+``rss_gym.evaluation.run_episodes``) and returns one row per episode; the driver appends the rows
+to ``results.jsonl`` as each unit finishes. A unit whose process dies is run again (up to
+``retries`` times), so a killed worker costs time but no episode; units already recorded are
+skipped, which is how ``--resume`` works.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import zlib
+from collections.abc import Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
+
+from tqdm import tqdm
+
+from rss_gym.benchmark.plan import Episode, Unit
+from rss_gym.benchmark.results import ResultsLog
+from rss_gym.evaluation.rollouts import EnvPool, EpisodeResult, run_episodes
+
+BACKENDS = ("local", "ray")
+_worker: dict[str, Any] = {"actors": {}, "pool": None}
+
+
+def run_unit(unit: Unit) -> list[dict]:
+    """Run one unit's episodes (one torch thread, seeded by the unit's id) and return their rows."""
+    import torch
+
+    from rss_gym.benchmark.policy_source import load_actor
+
+    if unit.source not in _worker["actors"]:
+        _worker["actors"][unit.source] = load_actor(unit.source)
+    if _worker["pool"] is None:
+        _worker["pool"] = EnvPool()
+    act = _worker["actors"][unit.source].act_fn(unit.gamma, unit.flow_steps)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        with torch.random.fork_rng():
+            torch.manual_seed(zlib.crc32(unit.id.encode()))
+            specs = [e.spec_for_env() for e in unit.episodes]
+            results = run_episodes(act, specs, num_envs=len(specs), pool=_worker["pool"])
+    finally:
+        torch.set_num_threads(threads)
+    return [episode_row(unit, e, r) for e, r in zip(unit.episodes, results, strict=True)]
+
+
+def episode_row(unit: Unit, ep: Episode, r: EpisodeResult) -> dict:
+    from rss_gym.language.registry import parse_spec
+
+    steps = parse_spec(ep.spec)
+    params = steps[0][1] if len(steps) == 1 else {name: p for name, p in steps}
+    return {
+        "key": ep.key,
+        "experiments": list(unit.experiments.get(ep.key, ())),
+        "suite": ep.suite,
+        "task": ep.task,
+        "task_id": r.task_id,
+        "init_state": ep.init_state,
+        "perturbation": ep.label,
+        "perturbation_spec": ep.spec,
+        "perturbation_params": params,
+        "instruction_original": r.instruction_original,
+        "instruction": r.instruction,
+        "policy": unit.policy,
+        "training": unit.training,
+        "head": unit.head,
+        "adapt_steps": unit.adapt_steps,
+        "gamma": unit.gamma,
+        "method": unit.method(),
+        "flow_steps": unit.flow_steps,
+        "seed": ep.seed,
+        "success": r.success,
+        "steps": r.steps,
+        "wall_time": round(r.seconds, 4),
+        "error": r.error,
+        "unit": unit.id,
+    }
+
+
+def pending_units(units: Sequence[Unit], done: set[str]) -> list[Unit]:
+    return [u for u in units if any(e.key not in done for e in u.episodes)]
+
+
+def execute(
+    units: Sequence[Unit],
+    log: ResultsLog,
+    backend: str = "local",
+    workers: int | None = None,
+    address: str | None = None,
+    retries: int = 3,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Run every unit with an episode missing from ``log``; returns counts and wall time."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; valid backends: {list(BACKENDS)}")
+    todo = pending_units(units, log.keys)
+    total = sum(len(u.episodes) for u in units)
+    bar = tqdm(total=total, initial=total - sum(len(u.episodes) for u in todo), disable=not progress, unit="ep")
+    start = time.perf_counter()
+    before = len(log.keys)
+
+    def record(rows: list[dict]) -> None:
+        log.write(rows)
+        bar.update(len(rows))
+
+    if backend == "ray":
+        _run_ray(todo, record, address, retries)
+    elif (workers or os.cpu_count() or 1) == 1 or len(todo) <= 1:
+        for unit in todo:
+            record(run_unit(unit))
+    else:
+        _run_processes(todo, record, workers or os.cpu_count() or 1, retries)
+    bar.close()
+    return {"units": len(todo), "episodes": len(log.keys) - before, "seconds": time.perf_counter() - start}
+
+
+def _run_processes(todo: list[Unit], record, workers: int, retries: int) -> None:
+    import multiprocessing as mp
+
+    left = list(todo)
+    attempts = {u.id: 0 for u in todo}
+    while left:
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as ex:
+            futures = {ex.submit(run_unit, u): u for u in left}
+            left = []
+            while futures:
+                done, _ = wait(futures, return_when=FIRST_COMPLETED)
+                for f in done:
+                    unit = futures.pop(f)
+                    try:
+                        record(f.result())
+                    except BrokenProcessPool:  # a worker died: its unit, and every unfinished one, run again
+                        attempts[unit.id] += 1
+                        if attempts[unit.id] > retries:
+                            raise RuntimeError(f"unit {unit.id} lost its worker {attempts[unit.id]} times") from None
+                        left.append(unit)
+
+
+def _run_ray(todo: list[Unit], record, address: str | None, retries: int) -> None:
+    try:
+        import ray
+    except ImportError as e:
+        raise ImportError("--backend ray needs Ray: pip install 'rss-gym[ray]'") from e
+    if not ray.is_initialized():
+        env = {k: v for k, v in os.environ.items() if k in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
+        ray.init(address=address, log_to_driver=False, runtime_env={"env_vars": env} if env else None)
+    remote = ray.remote(num_cpus=1, max_retries=retries)(run_unit)  # a dead worker's unit is retried
+    pending = {remote.remote(u): u for u in todo}
+    while pending:
+        done, _ = ray.wait(list(pending), num_returns=1)
+        unit = pending.pop(done[0])
+        try:
+            rows = ray.get(done[0])
+        except ray.exceptions.RayError as e:
+            raise RuntimeError(f"unit {unit.id} failed on the Ray cluster after {retries} retries: {e}") from e
+        record(rows)

@@ -1,0 +1,211 @@
+"""``rss-gym benchmark``: demonstrations -> policies -> episodes -> report, resumable at every stage.
+
+Each stage writes its outputs atomically into ``runs/<name>/`` and is skipped when they exist, so
+a run interrupted anywhere (even by kill -9) finishes with ``resume=True`` and gives the rows an
+uninterrupted run with the same config gives.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import platform
+import sys
+import time
+from dataclasses import asdict
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from rss_gym.benchmark.config import PERTURBATION_LABELS
+from rss_gym.benchmark.execution import execute
+from rss_gym.benchmark.plan import PolicyJob, build_units, policy_jobs
+from rss_gym.benchmark.results import ResultsLog
+
+PACKAGES = ("rss-gym", "torch", "mujoco", "gymnasium", "gymnasium-robotics", "numpy", "stable-baselines3", "ray")
+
+
+def versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for p in PACKAGES:
+        with contextlib.suppress(metadata.PackageNotFoundError):
+            out[p] = metadata.version(p)
+    return out
+
+
+def _atomic_text(path: Path, text: str) -> None:
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def prepare_run(run_dir: Path, config: dict[str, Any], resume: bool) -> dict[str, Any]:
+    """Create ``run_dir`` with its config and metadata, or check that a resumed run has the same config."""
+    saved = run_dir / "config.yaml"
+    if saved.exists():
+        if not resume:
+            raise FileExistsError(
+                f"{run_dir} holds a run already; pass --resume to finish it, or choose another --name"
+            )
+        old = yaml.safe_load(saved.read_text())
+        if old != config:
+            diff = sorted(k for k in set(old) | set(config) if old.get(k) != config.get(k))
+            raise ValueError(f"{run_dir} was started with another config (differs in {diff}); resume it with that one")
+        return json.loads((run_dir / "run.json").read_text())
+    run_dir.mkdir(parents=True, exist_ok=True)
+    ex = config["experiments"]
+    meta = {
+        "name": run_dir.name,
+        "preset": config["preset"],
+        "seed": config["seed"],
+        "gamma": config["eval"]["gamma"],
+        "columns": {k: list((ex.get(k) or {}).get("perturbations", [])) for k in ("destructive", "obfuscated")},
+        "perturbations": {k: v for k, v in PERTURBATION_LABELS.items()},
+        "config": config,
+        "versions": versions(),
+        "command": sys.argv,
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+    _atomic_text(run_dir / "run.json", json.dumps(meta, indent=2) + "\n")
+    _atomic_text(saved, yaml.safe_dump(config, sort_keys=False))  # written last: it marks the run as started
+    return meta
+
+
+def demos_for(suite: str, config: dict[str, Any], run_dir: Path, workers: int | None, progress: bool) -> Path:
+    """The suite's demonstrations: reused from the cache (or the run) when present, else collected."""
+    from rss_gym.demos import collect_demos
+
+    d = config["demos"]
+    n, noise, seed = int(d["episodes_per_task"]), float(d["noise"]), int(config["seed"])
+    folder = Path(d["cache"]) if d.get("cache") else run_dir / "demos"
+    path = folder / f"{suite}_{n}demos_noise{noise:g}_seed{seed}.hdf5"
+    if not path.exists():
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".partial.hdf5")
+        collect_demos(suite, tmp, n, noise=noise, seed=seed, workers=workers, progress=progress)
+        os.replace(tmp, path)
+    return path
+
+
+def train_policy(job: PolicyJob, demos: Path, policy_dir: Path, config: dict[str, Any], progress: bool) -> Path:
+    """Train (or adapt) one policy of the plan into ``policy_dir/<suite>/<name>``; skipped if it exists."""
+    import torch
+
+    from rss_gym.demos.dataset import DemoDataset
+    from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, load_policy, save_policy, train_bc
+
+    out = policy_dir / job.suite / job.name
+    if (out / "config.json").exists() and (out / "model.safetensors").exists():
+        return out
+    t = config["train"]
+    mcsi = job.training == "mcsi"
+    horizon = 8 if job.head == "flow" else 1
+    data = DemoDataset(demos, split=job.split, action_horizon=horizon, max_per_task=job.max_per_task)
+    if job.init_from:
+        policy = load_policy(policy_dir / job.suite / job.init_from).train()
+    else:
+        state_dim = data.demos[0].obs["state"].shape[1]
+        policy = build_policy(
+            PolicyConfig(
+                head=job.head,
+                state_dim=state_dim,
+                horizon=horizon,
+                text_encoder=config["policy"]["text_encoder"],
+                hidden=int(config["policy"]["hidden"]),
+            )
+        )
+    cfg = TrainConfig(
+        steps=job.steps,
+        batch_size=int(t["mcsi_batch_size"] if mcsi else t["batch_size"]),
+        mcsi_k=int(t["mcsi_k"]) if mcsi else 0,
+        cond_dropout=float(t["cond_dropout"]),
+        warmup=min(200, max(1, job.steps // 10)),
+        seed=int(config["seed"]),
+    )
+    torch.manual_seed(cfg.seed)
+    start = time.perf_counter()
+    policy, history = train_bc(policy, data, cfg, progress=progress)
+    meta = {"job": asdict(job), "train": asdict(cfg), "demos": str(demos), "seconds": time.perf_counter() - start}
+    meta["final_loss"] = history[-1]["loss"]
+    return save_policy(policy, out, meta)
+
+
+def run_benchmark(
+    config: dict[str, Any],
+    run_dir: str | Path,
+    resume: bool = False,
+    backend: str = "local",
+    address: str | None = None,
+    progress: bool = True,
+    log=print,
+) -> Path:
+    """Run the whole benchmark into ``run_dir``; returns the report's path."""
+    from rss_gym.benchmark.report import write_report
+
+    run_dir = Path(run_dir).resolve()
+    prepare_run(run_dir, config, resume)
+    workers = config.get("workers")
+    timings = {}
+    t0 = time.perf_counter()
+    jobs = policy_jobs(config)
+    demos = {s: demos_for(s, config, run_dir, workers, progress) for s in dict.fromkeys(j.suite for j in jobs)}
+    timings["demos"] = time.perf_counter() - t0
+    log(f"demos ready ({timings['demos']:.0f} s): " + ", ".join(str(p) for p in demos.values()))
+
+    t0 = time.perf_counter()
+    policy_dir = run_dir / "policies"
+    for job in jobs:
+        train_policy(job, demos[job.suite], policy_dir, config, progress)
+    timings["train"] = time.perf_counter() - t0
+    log(f"{len(jobs)} policies ready ({timings['train']:.0f} s) in {policy_dir}")
+
+    t0 = time.perf_counter()
+    units = build_units(config, str(policy_dir))
+    with ResultsLog(run_dir / "results.jsonl") as results:
+        summary = execute(units, results, backend=backend, workers=workers, address=address, progress=progress)
+    timings["eval"] = time.perf_counter() - t0
+    log(f"{summary['episodes']} episodes in {summary['units']} units ({timings['eval']:.0f} s)")
+
+    t0 = time.perf_counter()
+    videos = write_videos(config, run_dir, policy_dir)
+    timings["videos"] = time.perf_counter() - t0
+    _atomic_text(run_dir / "timings.json", json.dumps({**timings, "videos_written": videos}, indent=2) + "\n")
+    return write_report(run_dir)
+
+
+def write_videos(config: dict[str, Any], run_dir: Path, policy_dir: Path) -> list[dict]:
+    """The configured side-by-side rollouts (base vs steered), skipped when already written."""
+    from rss_gym.benchmark.config import perturbation_spec
+    from rss_gym.benchmark.policy_source import load_actor
+    from rss_gym.benchmark.videos import side_by_side
+    from rss_gym.evaluation.rollouts import EpisodeSpec, episode_seed
+    from rss_gym.tasks import suite as get_suite
+
+    v = config["videos"]
+    if not v or not int(v["count"]):
+        return []
+    s = get_suite(v["suite"])
+    source = policy_dir / s.name / "base"
+    if not source.exists():
+        return []
+    actor = load_actor(str(source))
+    gamma = float(config["eval"]["gamma"])
+    spec_str = perturbation_spec(v["perturbation"])
+    out = []
+    for i in range(int(v["count"])):
+        task = (i * len(s.tasks)) // int(v["count"])
+        path = run_dir / "videos" / f"{s.name}_task{task}_{v['perturbation']}.mp4"
+        spec = EpisodeSpec(s.name, task, 0, spec_str, episode_seed(s.name, task, 0, spec_str, int(config["seed"])))
+        if path.exists():
+            out.append({"path": str(path)})
+            continue
+        tmp = path.with_suffix(".partial.mp4")
+        result = side_by_side(
+            tmp, ("base", actor.act_fn(1.0)), (f"+RAS gamma {gamma:g}", actor.act_fn(gamma)), spec, int(v["size"])
+        )
+        os.replace(tmp, path)
+        out.append({**result, "path": str(path)})
+    return out

@@ -1,0 +1,250 @@
+"""What a benchmark run does, worked out from its config before anything runs.
+
+The plan is a list of policies to train (in dependency order) and a list of work units: batches
+of episodes that run in lockstep with one policy. An episode is shared by every experiment that
+needs it (the gamma ablation's gamma = 1.5 on Goal is Table 1's +RAS on Goal), and its key names
+what it is, so a resumed run knows which episodes are done. The units depend only on the config,
+so a resumed run re-runs an unfinished unit with exactly the batch it had.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+from typing import Any
+
+from rss_gym.benchmark.config import perturbation_spec
+from rss_gym.evaluation.rollouts import EpisodeSpec, episode_seed
+from rss_gym.tasks import suite as get_suite
+from rss_gym.tasks import tasks as get_tasks
+
+
+@dataclass(frozen=True)
+class PolicyJob:
+    """A policy the benchmark trains (or adapts from ``init_from``) on a suite's demonstrations."""
+
+    suite: str
+    name: str
+    head: str
+    training: str  # plain | mcsi
+    steps: int
+    split: str | None = None  # None: every task; "train": without the held-out tasks; "heldout"
+    init_from: str | None = None
+    max_per_task: int | None = None
+    adapt_steps: int | None = None
+
+
+@dataclass(frozen=True)
+class Episode:
+    suite: str
+    task: int
+    init_state: int
+    label: str  # the table's column, e.g. "M2"
+    spec: str  # its perturbation, e.g. "mask:p=0.2"
+    policy: str
+    gamma: float
+    flow_steps: int | None
+    seed: int
+
+    @property
+    def key(self) -> str:
+        fs = f"/steps{self.flow_steps}" if self.flow_steps else ""
+        return f"{self.suite}/{self.policy}/gamma{self.gamma:g}{fs}/{self.spec}/task{self.task}/init{self.init_state}"
+
+    def spec_for_env(self) -> EpisodeSpec:
+        return EpisodeSpec(self.suite, self.task, self.init_state, self.spec, self.seed)
+
+
+@dataclass(frozen=True)
+class Unit:
+    """Episodes of one policy at one gamma (and flow step count), run as one lockstep batch."""
+
+    id: str
+    source: str  # where the policy comes from, e.g. "ckpt:runs/quick/policies/goal/base"
+    policy: str
+    training: str
+    head: str
+    adapt_steps: int | None
+    gamma: float
+    flow_steps: int | None
+    episodes: tuple[Episode, ...]
+    experiments: dict[str, tuple[str, ...]] = field(default_factory=dict)  # episode key -> experiments
+
+    def method(self) -> str:
+        steered = self.gamma != 1.0
+        if self.training == "mcsi":
+            return "+RAS & MCSI" if steered else "+MCSI"
+        return "+RAS" if steered else "base"
+
+
+def method_policies(training_gamma: float) -> list[tuple[str, float]]:
+    """The paper's four methods as (policy, gamma): base, +RAS, +MCSI, +RAS & MCSI."""
+    return [("base", 1.0), ("base", training_gamma), ("mcsi", 1.0), ("mcsi", training_gamma)]
+
+
+def policy_jobs(config: dict[str, Any]) -> list[PolicyJob]:
+    """Every policy the config's experiments need, each once, in an order that trains parents first."""
+    ex, head, steps = config["experiments"], config["policy"]["head"], int(config["train"]["steps"])
+    need: dict[tuple[str, str], PolicyJob] = {}
+
+    def add(job: PolicyJob) -> None:
+        need.setdefault((job.suite, job.name), job)
+
+    for name in ("destructive", "obfuscated"):
+        for s in (ex.get(name) or {}).get("suites", []):
+            for training in ("plain", "mcsi"):
+                add(PolicyJob(get_suite(s).name, _name(training), head, training, steps))
+    if ex.get("gamma"):
+        for training in ex["gamma"]["trainings"]:
+            add(PolicyJob(get_suite(ex["gamma"]["suite"]).name, _name(training), head, training, steps))
+    if ex.get("flow_steps"):
+        add(PolicyJob(get_suite(ex["flow_steps"]["suite"]).name, "flow", "flow", "plain", steps))
+    if ex.get("ood"):
+        s = get_suite(ex["ood"]["suite"]).name
+        for training in ("plain", "mcsi"):
+            pre = f"ood-{_name(training)}"
+            add(PolicyJob(s, pre, head, training, steps, split="train"))
+            for a in ex["ood"]["adapt_steps"]:
+                add(
+                    PolicyJob(
+                        s, f"{pre}-{a}", head, training, int(a), "heldout", pre, int(ex["ood"]["adapt_demos"]), int(a)
+                    )
+                )
+    return list(need.values())
+
+
+def _name(training: str) -> str:
+    return "base" if training == "plain" else "mcsi"
+
+
+def build_units(config: dict[str, Any], policy_dir: str) -> list[Unit]:
+    """The config's episodes, grouped into lockstep units of at most ``eval.batch`` episodes."""
+    ex, seed, gamma = config["experiments"], int(config["seed"]), float(config["eval"]["gamma"])
+    eps_default = int(config["eval"]["episodes_per_task"])
+    destructive = (ex.get("destructive") or {}).get("perturbations") or [
+        "Origin", "Multi", "Blank", "Rand", "M2", "M4", "M6", "M8", "Simple"
+    ]  # fmt: skip
+    wanted: dict[Episode, set[str]] = defaultdict(set)
+
+    def add(experiment, suite, labels, policies, episodes, tasks=None, flow_steps=None):
+        s = get_suite(suite)
+        task_ids = [t.index for t in get_tasks(s.name)] if tasks is None else tasks
+        for label in labels:
+            spec = perturbation_spec(label)
+            for policy, g in policies:
+                for t in task_ids:
+                    for k in range(episodes):
+                        ep = Episode(
+                            s.name, t, k, label, spec, policy, g, flow_steps, episode_seed(s.name, t, k, spec, seed)
+                        )
+                        wanted[ep].add(experiment)
+
+    for name in ("destructive", "obfuscated"):
+        if ex.get(name):
+            for s in ex[name]["suites"]:
+                add(
+                    name,
+                    s,
+                    ex[name]["perturbations"],
+                    method_policies(gamma),
+                    int(ex[name].get("episodes_per_task", eps_default)),
+                )
+    if ex.get("gamma"):
+        g = ex["gamma"]
+        policies = [(_name(t), float(x)) for t in g["trainings"] for x in g["gammas"]]
+        add("gamma", g["suite"], destructive, policies, eps_default)
+    if ex.get("flow_steps"):
+        f = ex["flow_steps"]
+        for n in f["steps"]:
+            add("flow_steps", f["suite"], destructive, [("flow", gamma)], eps_default, flow_steps=int(n))
+    if ex.get("ood"):
+        o = ex["ood"]
+        heldout = [t.index for t in get_tasks(o["suite"]) if t.split == "heldout"]
+        policies = [
+            (f"ood-{_name(t)}-{a}", x) for t in ("plain", "mcsi") for a in o["adapt_steps"] for x in (1.0, gamma)
+        ]
+        add("ood", o["suite"], ["Origin"], policies, int(o["episodes_per_task"]), tasks=heldout)
+
+    jobs = {(j.suite, j.name): j for j in policy_jobs(config)}
+    groups: dict[tuple, list[Episode]] = defaultdict(list)
+    for ep in wanted:
+        groups[(ep.suite, ep.policy, ep.gamma, ep.flow_steps)].append(ep)
+    batch = int(config["eval"]["batch"])
+    units = []
+    for (suite, policy, g, fs), eps in sorted(
+        groups.items(), key=lambda kv: (kv[0][0], kv[0][1], kv[0][2], kv[0][3] or 0)
+    ):
+        job = jobs[(suite, policy)]
+        for i in range(0, len(eps), batch):
+            chunk = tuple(eps[i : i + batch])
+            units.append(
+                Unit(
+                    id=f"{suite}/{policy}/gamma{g:g}" + (f"/steps{fs}" if fs else "") + f"/{i // batch}",
+                    source=f"ckpt:{policy_dir}/{suite}/{policy}",
+                    policy=policy,
+                    training=job.training,
+                    head=job.head,
+                    adapt_steps=job.adapt_steps,
+                    gamma=g,
+                    flow_steps=fs,
+                    episodes=chunk,
+                    experiments={ep.key: tuple(sorted(wanted[ep])) for ep in chunk},
+                )
+            )
+    return units
+
+
+def eval_units(
+    source: str,
+    suites: list[str],
+    labels: list[str],
+    gammas: list[float],
+    episodes_per_task: int,
+    seed: int = 0,
+    batch: int = 10,
+    flow_steps: int | None = None,
+    name: str = "policy",
+) -> list[Unit]:
+    """Units evaluating any policy ``source`` (see ``policy_source``) on suites x perturbations x gammas.
+
+    Episodes land in the report's tables by their labels: Table 1's columns under "destructive",
+    R0-R4 under "obfuscated", and every gamma under "gamma" when more than one steered gamma is given.
+    """
+    obfuscated = {"R0", "R1", "R2", "R3", "R4"}
+    steered = [g for g in gammas if g != 1.0]
+    main = steered[0] if steered else None
+    units = []
+    for s_name in suites:
+        s = get_suite(s_name)
+        for g in gammas:
+            eps, experiments = [], {}
+            for label in labels:
+                spec = perturbation_spec(label)
+                for t in get_tasks(s.name):
+                    for k in range(episodes_per_task):
+                        seed_k = episode_seed(s.name, t.index, k, spec, seed)
+                        ep = Episode(s.name, t.index, k, label, spec, name, float(g), flow_steps, seed_k)
+                        ex = []
+                        if g in (1.0, main):
+                            ex.append("obfuscated" if label in obfuscated else "destructive")
+                        if len(steered) > 1 and label not in obfuscated:
+                            ex.append("gamma")
+                        eps.append(ep)
+                        experiments[ep.key] = tuple(ex)
+            for i in range(0, len(eps), batch):
+                chunk = tuple(eps[i : i + batch])
+                units.append(
+                    Unit(
+                        id=f"{s.name}/{name}/gamma{g:g}/{i // batch}",
+                        source=source,
+                        policy=name,
+                        training="plain",
+                        head="",
+                        adapt_steps=None,
+                        gamma=float(g),
+                        flow_steps=flow_steps,
+                        episodes=chunk,
+                        experiments={e.key: experiments[e.key] for e in chunk},
+                    )
+                )
+    return units

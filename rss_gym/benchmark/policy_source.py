@@ -1,0 +1,132 @@
+"""Policies to evaluate, named by a source string, as batched act functions with optional steering.
+
+- ``ckpt:DIR`` (or just ``DIR``): a policy saved by ``rss_gym.policies.save_policy``;
+- ``sb3:FILE.zip``: a stable-baselines3 model trained on ``InstructionEncoding`` observations
+  (the algorithm is read from the file; steering through ``ResidualSteering(model)``);
+- ``module:attr``: an ``nn.Module`` (or any callable) taking ``{"state": tensor, "instruction":
+  [str]}`` and returning (B, action_dim) actions or a torch distribution, or a function of no
+  arguments that returns one. It is steered with ``ResidualSteering`` as is.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import json
+import zipfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+ActFn = Callable[[dict[str, Any]], np.ndarray]
+SB3_ALGOS = ("a2c", "ddpg", "dqn", "ppo", "sac", "td3")
+
+
+def load_actor(source: str) -> Actor:
+    """The policy that ``source`` names (see the module docstring), ready to act."""
+    if source.startswith("sb3:"):
+        return SB3Actor(source[4:])
+    path = source[5:] if source.startswith("ckpt:") else source
+    if Path(path).is_dir():
+        if not (Path(path) / "config.json").exists():
+            raise ValueError(f"{path} is no rss-gym checkpoint (no config.json)")
+        from rss_gym.policies import load_policy
+
+        return Actor(load_policy(path))
+    if source.startswith("ckpt:"):
+        raise FileNotFoundError(f"no checkpoint directory {path}")
+    module, sep, attr = source.partition(":")
+    if not sep or not attr:
+        raise ValueError(
+            f"unknown policy source {source!r}; give a checkpoint directory, sb3:FILE.zip or module:function"
+        )
+    obj = getattr(importlib.import_module(module), attr)
+    if not isinstance(obj, torch.nn.Module) and callable(obj) and _takes_no_arguments(obj):
+        obj = obj()  # a factory
+    if not callable(obj):
+        raise TypeError(f"{source} is a {type(obj).__name__}, not a policy")
+    return Actor(obj)
+
+
+def _takes_no_arguments(fn: Callable) -> bool:
+    try:
+        params = inspect.signature(fn).parameters.values()
+    except (TypeError, ValueError):
+        return False
+    return all(p.default is not p.empty or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD) for p in params)
+
+
+class Actor:
+    """A torch policy as batched ``act(batch, gamma, flow_steps)`` -> numpy actions in [-1, 1]."""
+
+    def __init__(self, policy: Callable):
+        self.policy = policy
+        torch_module = isinstance(policy, torch.nn.Module)
+        if torch_module:
+            policy.eval()
+
+    def act_fn(self, gamma: float = 1.0, flow_steps: int | None = None) -> ActFn:
+        from rss_gym.wrappers import ResidualSteering
+
+        p = self.policy
+        if flow_steps is not None:
+            config = getattr(p, "config", None)
+            if config is None or not hasattr(config, "flow_steps"):
+                raise ValueError(
+                    f"flow_steps={flow_steps} needs a flow policy (config.flow_steps); got {type(p).__name__}"
+                )
+            config.flow_steps = int(flow_steps)
+        model = ResidualSteering(p, gamma=gamma) if gamma != 1.0 else p
+        if hasattr(p, "act") and hasattr(p, "obs_keys"):  # an rss-gym LanguagePolicy
+            return lambda batch: p.act(batch, model=model)
+        from rss_gym.policies.base import as_batch
+
+        @torch.no_grad()
+        def act(batch: dict[str, Any]) -> np.ndarray:
+            out = model(as_batch(batch, [k for k in batch if k != "instruction"])[0])
+            if isinstance(out, torch.distributions.Distribution):
+                out = out.mean
+            return torch.as_tensor(out).clamp(-1.0, 1.0).cpu().numpy()
+
+        return act
+
+
+class SB3Actor(Actor):
+    """A stable-baselines3 model: instructions encoded as its observation space says."""
+
+    def __init__(self, path: str):
+        from rss_gym.wrappers.sb3 import InstructionEncoder
+
+        with zipfile.ZipFile(path) as z:
+            data = json.loads(z.read("data"))
+        module = data.get("policy_class", {}).get("__module__", "")
+        algo = next((a for a in SB3_ALGOS if f".{a}." in module), "ppo")  # common.policies: PPO / A2C
+        import stable_baselines3
+
+        self.model = getattr(stable_baselines3, algo.upper()).load(path, device="cpu")
+        space = self.model.observation_space
+        if "instruction" not in getattr(space, "spaces", {}):
+            raise ValueError(f"{path}: the model's observations have no 'instruction' entry: {space}")
+        self.encoder = InstructionEncoder.for_space(space["instruction"])
+        self.keys = [k for k in space.spaces if k != "instruction"]
+        self.policy = self.model
+
+    def act_fn(self, gamma: float = 1.0, flow_steps: int | None = None) -> ActFn:
+        from rss_gym.wrappers.sb3 import SB3ResidualSteering
+
+        if flow_steps is not None:
+            raise ValueError("flow_steps applies to flow policies, not to stable-baselines3 models")
+        null = self.encoder("")
+
+        def act(batch: dict[str, Any]) -> np.ndarray:
+            obs = {k: np.asarray(batch[k]) for k in self.keys}
+            obs["instruction"] = np.stack([self.encoder(t) for t in batch["instruction"]])
+            if gamma == 1.0:
+                return self.model.predict(obs, deterministic=True)[0]
+            with SB3ResidualSteering(self.model, gamma, null=null) as steered:  # restores the model after
+                return steered.predict(obs, deterministic=True)[0]
+
+        return act
