@@ -1,0 +1,494 @@
+"""The report of a benchmark run: ``report.md`` with the paper's tables, plain findings and links to the plots.
+
+:func:`render_report` turns the rows of ``results.jsonl`` and the metadata of ``run.json`` into markdown;
+:func:`write_report` reads a run directory, draws the plots and writes ``report.md``. Rates count an
+episode that ended in an error as a failure; such episodes are also listed in an "Errors" section.
+"""
+
+from __future__ import annotations
+
+import datetime
+import json
+import math
+from collections import Counter, defaultdict
+from collections.abc import Callable, Hashable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from rss_gym.benchmark.results import read_rows
+from rss_gym.benchmark.stats import newcombe_diff, wilson
+
+METHODS = ("base", "+RAS", "+MCSI", "+RAS & MCSI")
+STEERED = frozenset({"+RAS", "+RAS & MCSI"})
+SUITES = ("spatial", "object", "goal", "long")
+TRAININGS = ("plain", "mcsi")
+TRAINING_TITLES = {"plain": "base + RAS", "mcsi": "MCSI + RAS"}
+MAIN_EXPERIMENTS = {  # experiment: (table, subject)
+    "destructive": ("Table 1", "destructive perturbations"),
+    "obfuscated": ("Table 2", "obfuscated instructions"),
+    "ood": ("Table 4", "out-of-distribution instructions, few-step adaptation"),
+}
+HELPED, HURT, UNCLEAR = "helped", "hurt", "no clear difference at this sample size"
+ERRORS_LISTED = 5
+
+READING_NOTE = (
+    "Cells give the success rate in %, for non-base rows the change against the base row in percentage points "
+    "in parentheses, and the 95% interval in whole % in brackets; the best value of each column is in bold. "
+    "Average is the mean of the column rates, its interval is over all the episodes of the row. "
+    "Episodes that ended in an error count as failures. "
+    "Intervals are 95% Wilson score intervals for rates and 95% Newcombe hybrid score intervals for differences; "
+    "cells of the quick preset hold few episodes, so their intervals are wide."
+)
+
+
+@dataclass(frozen=True)
+class Tally:
+    """Successes out of ``n`` episodes."""
+
+    successes: int = 0
+    n: int = 0
+
+    @property
+    def rate(self) -> float | None:
+        return self.successes / self.n if self.n else None
+
+    @property
+    def interval(self) -> tuple[float, float]:
+        return wilson(self.successes, self.n)
+
+
+def succeeded(row: dict) -> bool:
+    """Whether an episode counts as a success: it succeeded and did not end in an error."""
+    return bool(row.get("success")) and row.get("error") is None
+
+
+def tally(rows: Iterable[dict]) -> Tally:
+    rows = list(rows)
+    return Tally(sum(succeeded(r) for r in rows), len(rows))
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """A treated group against a control group over the cells both have episodes in."""
+
+    treated: Tally
+    control: Tally
+
+    @property
+    def difference(self) -> float:
+        return self.treated.rate - self.control.rate
+
+    @property
+    def interval(self) -> tuple[float, float]:
+        return newcombe_diff(self.treated.successes, self.treated.n, self.control.successes, self.control.n)
+
+    @property
+    def verdict(self) -> str:
+        low, high = self.interval
+        return HELPED if low > 0 else HURT if high < 0 else UNCLEAR
+
+
+def cell_key(row: dict) -> tuple:
+    """The conditions an episode is run under, apart from the method: matched episodes share it."""
+    keys = ("suite", "task", "init_state", "perturbation", "adapt_steps", "flow_steps")
+    return tuple(row.get(k) for k in keys)
+
+
+def compare(treated: Sequence[dict], control: Sequence[dict]) -> Comparison:
+    """Pooled success of ``treated`` against ``control``, both restricted to the cells they share."""
+    common = {cell_key(r) for r in treated} & {cell_key(r) for r in control}
+    return Comparison(
+        tally(r for r in treated if cell_key(r) in common), tally(r for r in control if cell_key(r) in common)
+    )
+
+
+# Selecting and ordering rows
+
+
+def group_by(rows: Iterable[dict], key: Callable[[dict], Hashable]) -> dict[Hashable, list[dict]]:
+    groups = defaultdict(list)
+    for row in rows:
+        groups[key(row)].append(row)
+    return dict(groups)
+
+
+def ordered(values: Iterable[str], canonical: Sequence[str] = ()) -> list[str]:
+    """The distinct ``values``: those of ``canonical`` in its order, then the others sorted."""
+    present = set(values)
+    return [v for v in canonical if v in present] + sorted(v for v in present if v not in canonical)
+
+
+def numbers(values: Iterable[float | int | None]) -> list:
+    """The distinct numbers of ``values``, sorted, ``None`` last."""
+    return sorted(set(values), key=lambda v: (v is None, 0 if v is None else v))
+
+
+def same_gamma(a: float | None, b: float | None) -> bool:
+    return a is not None and b is not None and math.isclose(a, b, abs_tol=1e-9)
+
+
+def experiment_rows(rows: Iterable[dict], experiment: str) -> list[dict]:
+    return [r for r in rows if experiment in (r.get("experiments") or ())]
+
+
+def main_gamma(rows: Iterable[dict], meta: dict) -> float | None:
+    """The γ of the steered methods in the main tables: ``meta["gamma"]``, else the commonest steered γ."""
+    if meta.get("gamma") is not None:
+        return float(meta["gamma"])
+    counts = Counter(float(r["gamma"]) for r in rows if r.get("method") in STEERED)
+    return min(counts, key=lambda g: (-counts[g], g)) if counts else None
+
+
+def method_rows(rows: Iterable[dict], experiment: str, meta: dict) -> list[dict]:
+    """The episodes of a main-table experiment: steered methods at the main γ, the others unsteered."""
+    rows = experiment_rows(rows, experiment)
+    gamma = main_gamma(rows, meta)
+
+    def wanted(row: dict) -> bool:
+        if row.get("method") in STEERED:
+            return same_gamma(row.get("gamma"), gamma)
+        return row.get("method") not in METHODS or same_gamma(row.get("gamma"), 1.0)
+
+    return [r for r in rows if wanted(r)]
+
+
+def perturbation_columns(rows: Iterable[dict], meta: dict, listing: str) -> list[str]:
+    """The perturbation labels of ``rows``, in the order ``meta["columns"][listing]`` gives, others after."""
+    present = list(dict.fromkeys(r["perturbation"] for r in rows))
+    listed = (meta.get("columns") or {}).get(listing) or []
+    return [c for c in listed if c in present] + [c for c in present if c not in listed]
+
+
+def adapt_label(steps: int | None) -> str:
+    return "no adaptation" if steps is None else f"{steps}-steps"
+
+
+def columns_for(experiment: str, rows: Sequence[dict], meta: dict) -> tuple[list[str], Callable[[dict], str]]:
+    """The table columns of an experiment and the function giving the column of an episode."""
+    if experiment == "ood":
+        columns = [adapt_label(s) for s in numbers(r.get("adapt_steps") for r in rows)]
+        return columns, lambda r: adapt_label(r.get("adapt_steps"))
+    listing = "obfuscated" if experiment == "obfuscated" else "destructive"
+    return perturbation_columns(rows, meta, listing), lambda r: r["perturbation"]
+
+
+def format_gamma(gamma: float | None) -> str:
+    if gamma is None:
+        return "unknown"
+    text = f"{gamma:g}"
+    return text if any(ch in text for ch in ".e") else text + ".0"
+
+
+def training_title(training: str) -> str:
+    return TRAINING_TITLES.get(training, f"{training} + RAS")
+
+
+# Tables
+
+
+def _signed(value: float) -> str:
+    value = round(value, 1)
+    return f"{0.0 if value == 0 else value:+.1f}"
+
+
+def _percent(t: Tally) -> str:
+    return f"{100 * t.rate:.1f}% ({t.successes}/{t.n})"
+
+
+def _row_values(rows: list[dict], columns: list[str], column_of: Callable[[dict], str]) -> tuple[list[tuple], bool]:
+    """(value, tally) for each column and then the Average (``None`` for an empty cell), and whether every
+    column has episodes: an Average over fewer columns is not compared with the others."""
+    by_column = group_by(rows, column_of)
+    cells = [tally(by_column.get(c, ())) for c in columns]
+    rates = [t.rate for t in cells if t.n]
+    average = sum(rates) / len(rates) if rates else None
+    pooled = tally(r for c in columns for r in by_column.get(c, ()))
+    return [(t.rate, t) for t in cells] + [(average, pooled)], len(rates) == len(columns)
+
+
+def _format_cell(value: float | None, t: Tally, bold: bool, change: float | None, mark: str = "") -> str:
+    if value is None:
+        return "–"
+    text = f"{100 * value:.1f}"
+    if bold:
+        text = f"**{text}**"
+    text += mark
+    if change is not None:
+        text += f" ({_signed(100 * change)})"
+    low, high = t.interval
+    return f"{text} [{round(100 * low)}–{round(100 * high)}]"
+
+
+def success_table(
+    label: str,
+    groups: dict[str, list[dict]],
+    columns: list[str],
+    column_of: Callable[[dict], str],
+    baseline: str | None = None,
+) -> list[str]:
+    """Markdown lines of a table with one line per group and one column per label, then Average.
+
+    Changes are shown against the ``baseline`` group; a line under the table says how many episodes a cell holds.
+    """
+    values, complete = {}, {}
+    for name, rows in groups.items():
+        values[name], complete[name] = _row_values(rows, columns, column_of)
+    width = len(columns) + 1
+
+    def comparable(name: str, i: int) -> bool:
+        return values[name][i][0] is not None and (i < len(columns) or complete[name])
+
+    best = [
+        max((round(100 * values[n][i][0], 1) for n in values if comparable(n, i)), default=None) for i in range(width)
+    ]
+    lines = ["| " + " | ".join([label, *columns, "Average"]) + " |", "|---" + "|---:" * width + "|"]
+    for name, row in values.items():
+        cells = []
+        for i, (value, t) in enumerate(row):
+            change = None
+            if baseline in values and name != baseline and comparable(name, i) and comparable(baseline, i):
+                change = value - values[baseline][i][0]
+            bold = comparable(name, i) and round(100 * value, 1) == best[i]
+            cells.append(_format_cell(value, t, bold, change, mark="" if comparable(name, i) else "†"))
+        lines.append("| " + " | ".join([name, *cells]) + " |")
+    sizes = sorted({t.n for row in values.values() for _, t in row[:-1] if t.n}) or [0]
+    notes = [f"Episodes per cell: {sizes[0] if len(sizes) == 1 else f'{sizes[0]} to {sizes[-1]}'}."]
+    errors = sum(r.get("error") is not None for rows in groups.values() for r in rows)
+    if errors:
+        notes.append(f"Episodes that ended in an error, counted as failures: {errors}.")
+    if not all(complete.values()):
+        notes.append("† Average over only the columns this row has episodes in; not compared with the others.")
+    return [*lines, "", " ".join(notes), ""]
+
+
+def _methods_table(rows: list[dict], columns: list[str], column_of: Callable[[dict], str]) -> list[str]:
+    by_method = group_by(rows, lambda r: r["method"])
+    groups = {m: by_method[m] for m in ordered(by_method, METHODS)}
+    return success_table("Method", groups, columns, column_of, baseline="base")
+
+
+def _not_run(experiment: str) -> list[str]:
+    return [f"Not run: no episodes of experiment `{experiment}`.", ""]
+
+
+def _none_at_main_gamma(experiment: str) -> list[str]:
+    return [f"No episodes of experiment `{experiment}` at the main γ or unsteered.", ""]
+
+
+def _main_section(rows: list[dict], meta: dict, experiment: str) -> list[str]:
+    title = "{}: {}".format(*MAIN_EXPERIMENTS[experiment])
+    lines = [f"## {title}", ""]
+    every = experiment_rows(rows, experiment)
+    if not every:
+        return lines + _not_run(experiment)
+    selected = method_rows(rows, experiment, meta)
+    if not selected:
+        return lines + _none_at_main_gamma(experiment)
+    columns, column_of = columns_for(experiment, selected, meta)
+    lines += [f"All suites pooled; steered methods at γ = {format_gamma(main_gamma(every, meta))}.", ""]
+    lines += _methods_table(selected, columns, column_of)
+    if len(every) > len(selected):
+        lines += [f"{len(every) - len(selected)} episodes of this experiment at other γ values are not shown.", ""]
+    suites = ordered((r["suite"] for r in selected), SUITES)
+    if len(suites) > 1:
+        for suite in suites:
+            lines += [f"### {title}: suite `{suite}`", ""]
+            lines += _methods_table([r for r in selected if r["suite"] == suite], columns, column_of)
+    return lines
+
+
+def _gamma_label(gamma: float) -> str:
+    return f"{format_gamma(gamma)} (no steering)" if same_gamma(gamma, 1.0) else format_gamma(gamma)
+
+
+def _gamma_section(rows: list[dict], meta: dict) -> list[str]:
+    lines = ["## Steering-coefficient ablation", ""]
+    every = experiment_rows(rows, "gamma")
+    if not every:
+        return lines + _not_run("gamma")
+    columns = perturbation_columns(every, meta, "destructive")
+    by_training = group_by(every, lambda r: r["training"])
+    for training in ordered(by_training, TRAININGS):
+        by_gamma = group_by(by_training[training], lambda r: float(r["gamma"]))
+        groups = {_gamma_label(g): by_gamma[g] for g in numbers(by_gamma)}
+        lines += [f"### {training_title(training)}", ""]
+        lines += success_table("γ", groups, columns, lambda r: r["perturbation"])
+    return lines
+
+
+def _flow_groups(rows: list[dict]) -> dict[tuple[str, float], list[dict]]:
+    """The episodes of each (method, γ), methods in the paper's order."""
+    groups = group_by(rows, lambda r: (r["method"], float(r["gamma"])))
+    rank = {m: i for i, m in enumerate(ordered((m for m, _ in groups), METHODS))}
+    return {k: groups[k] for k in sorted(groups, key=lambda k: (rank[k[0]], k[1]))}
+
+
+def _flow_section(rows: list[dict], meta: dict) -> list[str]:
+    lines = ["## Denoising-steps ablation", ""]
+    every = experiment_rows(rows, "flow_steps")
+    if not every:
+        return lines + _not_run("flow_steps")
+    columns = perturbation_columns(every, meta, "destructive")
+    for (method, gamma), group in _flow_groups(every).items():
+        by_steps = group_by(group, lambda r: r.get("flow_steps"))
+        table = {str(s) if s is not None else "default": by_steps[s] for s in numbers(by_steps)}
+        lines += [f"Method `{method}` at γ = {format_gamma(gamma)} (from the episodes).", ""]
+        lines += success_table("Denoising steps", table, columns, lambda r: r["perturbation"])
+    return lines
+
+
+# Findings
+
+
+def _finding(
+    label: str,
+    treated: list[dict],
+    control_label: str,
+    control: list[dict],
+    columns: list[str],
+    column_of: Callable[[dict], str],
+) -> list[str]:
+    """Plain statements comparing ``treated`` with ``control`` pooled over shared cells, then per column."""
+    if not control:
+        return [f"- {label}: no {control_label} episodes to compare against."]
+    overall = compare(treated, control)
+    if not overall.treated.n:
+        return [f"- {label}: no cell in common with {control_label}."]
+    low, high = overall.interval
+    lines = [
+        f"- **{label}** vs {control_label}: {_percent(overall.treated)} vs {_percent(overall.control)} over the same "
+        f"cells; difference {_signed(100 * overall.difference)} pp, 95% CI [{_signed(100 * low)}, "
+        f"{_signed(100 * high)}]: {overall.verdict}."
+    ]
+    treated_by, control_by = group_by(treated, column_of), group_by(control, column_of)
+    verdicts = {HELPED: [], HURT: []}
+    for column in columns:
+        comparison = compare(treated_by.get(column, []), control_by.get(column, []))
+        if comparison.treated.n and comparison.verdict in verdicts:
+            verdicts[comparison.verdict].append(column)
+    if verdicts[HELPED] or verdicts[HURT]:
+        helped, hurt = (", ".join(verdicts[v]) or "none" for v in (HELPED, HURT))
+        lines.append(f"  - Per column: helped in {helped}; hurt in {hurt}.")
+    else:
+        lines.append("  - Per column: no clear difference in any column.")
+    return lines
+
+
+def _method_findings(rows: list[dict], columns: list[str], column_of: Callable[[dict], str]) -> list[str]:
+    by_method = group_by(rows, lambda r: r["method"])
+    lines = []
+    for method in ordered(by_method, METHODS):
+        if method != "base":
+            lines += _finding(method, by_method[method], "base", by_method.get("base", []), columns, column_of)
+    return lines or ["- Only `base` episodes; nothing to compare."]
+
+
+def _findings_section(rows: list[dict], meta: dict) -> list[str]:
+    lines = ["## Findings", ""]
+    for experiment, (table, _) in MAIN_EXPERIMENTS.items():
+        lines += [f"### {table} ({experiment})", ""]
+        selected = method_rows(rows, experiment, meta)
+        if not selected:
+            lines += _none_at_main_gamma(experiment) if experiment_rows(rows, experiment) else _not_run(experiment)
+            continue
+        lines += [*_method_findings(selected, *columns_for(experiment, selected, meta)), ""]
+
+    lines += ["### Steering-coefficient ablation (gamma)", ""]
+    every = experiment_rows(rows, "gamma")
+    if every:
+        columns = perturbation_columns(every, meta, "destructive")
+        by_training = group_by(every, lambda r: r["training"])
+        for training in ordered(by_training, TRAININGS):
+            by_gamma = group_by(by_training[training], lambda r: float(r["gamma"]))
+            control = next((by_gamma[g] for g in by_gamma if same_gamma(g, 1.0)), [])
+            for gamma in numbers(g for g in by_gamma if not same_gamma(g, 1.0)):
+                label = f"{training_title(training)}, γ = {format_gamma(gamma)}"
+                lines += _finding(label, by_gamma[gamma], "γ = 1.0", control, columns, lambda r: r["perturbation"])
+        lines.append("")
+    else:
+        lines += _not_run("gamma")
+
+    lines += ["### Denoising-steps ablation (flow_steps)", ""]
+    every = experiment_rows(rows, "flow_steps")
+    if every:
+        lines += [
+            *_method_findings(every, perturbation_columns(every, meta, "destructive"), lambda r: r["perturbation"])
+        ]
+        lines.append("")
+    else:
+        lines += _not_run("flow_steps")
+    return lines
+
+
+# Header and errors
+
+
+def _links(title: str, paths: Sequence[str | Path]) -> list[str]:
+    if not paths:
+        return [f"- {title}: none"]
+    return [f"- {title}:"] + [f"  - [{Path(p).name}]({Path(p).as_posix()})" for p in paths]
+
+
+def _header(rows: list[dict], meta: dict, plots: Sequence[str | Path], videos: Sequence[str | Path]) -> list[str]:
+    errors = sum(r.get("error") is not None for r in rows)
+    wall = sum(float(r.get("wall_time") or 0.0) for r in rows)
+    versions = meta.get("versions") or {}
+    version_text = ", ".join(f"{k} {versions[k]}" for k in sorted(versions)) if versions else "not recorded"
+    episodes = f"{len(rows)}" + (f", of which {errors} ended in an error" if errors else "")
+    return [
+        f"# Benchmark report: {meta.get('name', 'unnamed run')}",
+        "",
+        f"- Preset: {meta.get('preset', 'not recorded')}",
+        f"- Seed: {meta.get('seed', 'not recorded')}",
+        f"- Main steering coefficient: γ = {format_gamma(main_gamma(rows, meta))}",
+        f"- Episodes: {episodes}",
+        f"- Total wall time, summed over episodes: {wall:.1f} s ({datetime.timedelta(seconds=round(wall))})",
+        f"- Versions: {version_text}",
+        *_links("Plots", plots),
+        *_links("Videos", videos),
+        "",
+        READING_NOTE,
+        "",
+    ]
+
+
+def _errors_section(rows: list[dict]) -> list[str]:
+    failed = sorted((r for r in rows if r.get("error") is not None), key=lambda r: str(r["key"]))
+    lines = ["## Errors", ""]
+    if not failed:
+        return lines + ["No episode ended in an error.", ""]
+    lines += [f"Episodes that ended in an error: {len(failed)}. Each counts as a failure in every rate.", ""]
+    for row in failed[:ERRORS_LISTED]:
+        message = (str(row["error"]).strip().splitlines() or [""])[0][:200]
+        lines.append(f"- `{row['key']}`: {message}")
+    if len(failed) > ERRORS_LISTED:
+        lines.append(f"- and {len(failed) - ERRORS_LISTED} more")
+    return [*lines, ""]
+
+
+def render_report(
+    rows: Sequence[dict], meta: dict, plots: Sequence[str | Path] = (), videos: Sequence[str | Path] = ()
+) -> str:
+    """The markdown report of ``rows`` (episodes) and ``meta`` (run.json); ``plots`` and ``videos`` are
+    paths relative to the report, listed in its header."""
+    rows = list(rows)
+    lines = _header(rows, meta, plots, videos) + _errors_section(rows) + _findings_section(rows, meta)
+    for experiment in MAIN_EXPERIMENTS:
+        lines += _main_section(rows, meta, experiment)
+    lines += _gamma_section(rows, meta) + _flow_section(rows, meta)
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def write_report(run_dir: str | Path) -> Path:
+    """Write ``run_dir/report.md`` and the plots under ``run_dir/plots/``; returns the report's path."""
+    from rss_gym.benchmark.plots import plot_all
+
+    run_dir = Path(run_dir)
+    rows = read_rows(run_dir / "results.jsonl")
+    meta_path = run_dir / "run.json"
+    meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    plots = [p.relative_to(run_dir) for p in plot_all(rows, meta, run_dir / "plots")]
+    videos = sorted(p.relative_to(run_dir) for p in (run_dir / "videos").glob("*.mp4"))
+    path = run_dir / "report.md"
+    path.write_text(render_report(rows, meta, plots, videos), encoding="utf-8")
+    return path
