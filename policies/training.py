@@ -48,13 +48,13 @@ class EMA:
         self.decay, self.model, self.updates = decay, copy.deepcopy(model).eval(), 0
         for p in self.model.parameters():
             p.requires_grad_(False)
+        self._params = list(self.model.parameters())
 
     @torch.no_grad()
     def update(self, model: torch.nn.Module) -> None:
         self.updates += 1
         d = min(self.decay, (1 + self.updates) / (10 + self.updates))
-        for e, p in zip(self.model.parameters(), model.parameters(), strict=True):
-            e.mul_(d).add_(p.detach(), alpha=1 - d)
+        torch._foreach_lerp_(self._params, [p.detach() for p in model.parameters()], 1 - d)
         for e, b in zip(self.model.buffers(), model.buffers(), strict=True):
             e.copy_(b)
 
@@ -108,7 +108,7 @@ def train_bc(
     n = len(data)
 
     opt = torch.optim.AdamW(
-        [p for p in policy.parameters() if p.requires_grad], lr=cfg.lr, weight_decay=cfg.weight_decay
+        [p for p in policy.parameters() if p.requires_grad], lr=cfg.lr, weight_decay=cfg.weight_decay, foreach=True
     )
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: cosine_with_warmup(s, cfg.warmup, cfg.steps))
     ema = EMA(policy, cfg.ema)

@@ -5,6 +5,8 @@ demos:
   episodes_per_task: 50
 train:
   steps: 6000
+  mcsi_k: 8
+  mcsi_batch_size: 256
 eval:
   episodes_per_task: 50
 experiments:

@@ -18,10 +18,10 @@ policy:
   hidden: 256
 
 train:
-  steps: 1500              # optimizer steps per policy
+  steps: 1000              # optimizer steps per policy
   batch_size: 256          # samples per step (plain BC)
-  mcsi_k: 8                # MCSI: paraphrases per sample (the grammar teacher's train partition)
-  mcsi_batch_size: 64      # MCSI: samples per step, each under its K paraphrases
+  mcsi_k: 4                # MCSI: paraphrases per sample (the grammar teacher's train partition)
+  mcsi_batch_size: 128     # MCSI: samples per step, each under its K paraphrases
   cond_dropout: 0.1        # instruction replaced by the null one, so the policy learns the null branch
 
 eval:

@@ -1,0 +1,105 @@
+"""Evaluation throughput against the raw env step rate, side by side in one run, so the cost of the
+harness (lockstep batching, perturbations, rows) and of the policy (plain, steered) is visible.
+
+    python benchmarks/eval_throughput.py [--episodes 20] [--repeats 3] [--suite goal]
+
+Rows (median over repeats; episodes run to the time limit since the policies are untrained):
+  raw env           one env, random actions, no wrapper: steps/s
+  harness, no-op    run_episodes with a policy that returns zeros (1 process, 10 in lockstep)
+  + gaussian MLP    the same with an rss-gym Gaussian policy, plain and steered (gamma 1.5)
+  + 2 workers       the benchmark's local backend (execute) on both cores, steered policy
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import tempfile
+import time
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+
+import rss_gym  # noqa: E402
+from rss_gym.benchmark.execution import execute  # noqa: E402
+from rss_gym.benchmark.plan import eval_units  # noqa: E402
+from rss_gym.benchmark.results import ResultsLog  # noqa: E402
+from rss_gym.evaluation.rollouts import EnvPool, EpisodeSpec, run_episodes  # noqa: E402
+
+
+def raw_env_rate(env_id: str, steps: int) -> float:
+    env = gym.make(env_id)
+    env.reset(seed=0, options={"task": 0, "init_state": 0})
+    env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(steps)]
+    start = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = env.step(a)
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - start)
+
+
+def harness_rate(act, specs, pool) -> tuple[float, float]:
+    start = time.perf_counter()
+    results = run_episodes(act, specs, num_envs=10, pool=pool)
+    seconds = time.perf_counter() - start
+    return len(results) / seconds, sum(r.steps for r in results) / seconds
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--suite", default="goal")
+    parser.add_argument("--episodes", type=int, default=20)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    s = rss_gym.suite(args.suite)
+    specs = [EpisodeSpec(s.name, i % len(s.tasks), i // len(s.tasks), "mask:p=0.4", i) for i in range(args.episodes)]
+    steps = args.episodes * s.max_episode_steps
+
+    from rss_gym.policies import PolicyConfig, build_policy, save_policy
+    from rss_gym.wrappers import ResidualSteering
+
+    state_dim = gym.make(s.env_id).observation_space["state"].shape[0]
+    policy = build_policy(PolicyConfig(head="gaussian", state_dim=state_dim)).eval()
+    steered = ResidualSteering(policy, gamma=1.5)
+    pool = EnvPool()
+    zero = lambda batch: np.zeros((len(batch["instruction"]), 4))  # noqa: E731
+    rows: dict[str, list[tuple[float, float]]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        ckpt = save_policy(policy, os.path.join(tmp, "policy"))
+        units = eval_units(str(ckpt), [s.name], ["M4"], [1.5], max(1, args.episodes // len(s.tasks)))
+        for _ in range(args.repeats):
+            raw = raw_env_rate(s.env_id, steps)
+            rows.setdefault("raw env (1 process)", []).append((raw / s.max_episode_steps, raw))
+            rows.setdefault("harness, no-op policy", []).append(harness_rate(zero, specs, pool))
+            rows.setdefault("+ gaussian MLP", []).append(harness_rate(lambda b: policy.act(b), specs, pool))
+            rows.setdefault("+ gaussian MLP, steered", []).append(
+                harness_rate(lambda b: policy.act(b, model=steered), specs, pool)
+            )
+            with ResultsLog(os.path.join(tmp, f"r{_}.jsonl")) as log:
+                start = time.perf_counter()
+                execute(units, log, workers=2, progress=False)
+                seconds = time.perf_counter() - start
+                n = len(log.keys)
+            rows.setdefault("steered, 2 workers (execute, incl. start-up)", []).append(
+                (n / seconds, n * s.max_episode_steps / seconds)
+            )
+    raw_sps = statistics.median(r[1] for r in rows["raw env (1 process)"])
+    print(
+        f"suite {s.name}: {s.max_episode_steps} steps per episode, {args.episodes} episodes, median of {args.repeats}"
+    )
+    print(f"| {'configuration':<46} | episodes/s | steps/s | vs raw env |")
+    print(f"|{'-' * 48}|-----------:|--------:|-----------:|")
+    for name, vals in rows.items():
+        eps, sps = statistics.median(v[0] for v in vals), statistics.median(v[1] for v in vals)
+        print(f"| {name:<46} | {eps:10.2f} | {sps:7.0f} | {sps / raw_sps:9.2f}x |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,328 @@
+"""The benchmark end to end on a tiny config: plan, rows, report, videos, kill -9 and resume, eval of any policy."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import pytest
+import yaml
+
+from rss_gym.benchmark import load_config
+from rss_gym.benchmark.plan import build_units, policy_jobs
+from rss_gym.benchmark.results import ResultsLog, read_rows
+
+HERE = Path(__file__).parent
+TINY = HERE / "benchmark_fixtures" / "tiny.yaml"
+ROW_FIELDS = {
+    "key", "experiments", "suite", "task", "task_id", "init_state", "perturbation", "perturbation_spec",
+    "perturbation_params", "instruction_original", "instruction", "policy", "training", "head", "adapt_steps",
+    "gamma", "method", "flow_steps", "seed", "success", "steps", "wall_time", "error",
+}  # fmt: skip
+
+
+def cli(*args: str, **kwargs) -> subprocess.Popen:
+    env = {**os.environ, "MUJOCO_GL": "egl", "PYTHONPATH": str(HERE)}
+    return subprocess.Popen(
+        [sys.executable, "-m", "rss_gym.cli", *args],
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        **kwargs,
+    )
+
+
+def finish(p: subprocess.Popen, timeout: float = 600) -> str:
+    out = p.communicate(timeout=timeout)[0].decode()
+    assert p.returncode == 0, out
+    return out
+
+
+def comparable(rows: list[dict]) -> list[dict]:
+    return sorted(({k: v for k, v in r.items() if k != "wall_time"} for r in rows), key=lambda r: r["key"])
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory) -> Path:
+    runs = tmp_path_factory.mktemp("runs")
+    finish(cli("benchmark", "--config", str(TINY), "--name", "tiny", "--runs", str(runs)))
+    return runs / "tiny"
+
+
+def test_config_names_bad_keys_and_values(tmp_path):
+    with pytest.raises(ValueError, match=r"unknown config key 'eval.gama'.*'gamma'"):
+        load_config(eval={"gama": 2.0})
+    with pytest.raises(ValueError, match=r"unknown perturbation 'M5'.*'M4'"):
+        load_config(experiments={"destructive": {"perturbations": ["M5"]}})
+    with pytest.raises(ValueError, match=r"unknown preset 'huge'.*'quick', 'full'"):
+        load_config(preset="huge")
+    with pytest.raises(ValueError, match="eval.gamma must be > 1"):
+        load_config(eval={"gamma": 1.0})
+    path = tmp_path / "c.yaml"
+    path.write_text("preset: full\neval: {gamma: 2.0}\n")
+    c = load_config(path)
+    assert c["eval"] == {"episodes_per_task": 50, "gamma": 2.0, "batch": 10}
+    assert load_config()["eval"]["episodes_per_task"] == 1  # the quick preset is the default
+
+
+def test_plan_shares_episodes_between_experiments_and_is_deterministic():
+    config = load_config(TINY)
+    units = build_units(config, "/p")
+    assert [u.id for u in units] == [u.id for u in build_units(config, "/p")]
+    keys = [e.key for u in units for e in u.episodes]
+    assert len(keys) == len(set(keys))  # each episode once
+    assert all(len(u.episodes) <= config["eval"]["batch"] for u in units)
+    membership = {k: ex for u in units for k, ex in u.experiments.items()}
+    # Table 1's base / Origin episode on Goal is also the gamma ablation's gamma = 1 episode
+    assert set(membership["goal/base/gamma1/origin/task0/init0"]) == {"destructive", "gamma"}
+    assert membership["goal/base/gamma2/origin/task0/init0"] == ("gamma",)
+    counts = Counter(e for ex in membership.values() for e in ex)
+    assert counts == {
+        "destructive": 2 * 4 * 10,
+        "obfuscated": 4 * 10,
+        "gamma": 2 * 2 * 10,
+        "flow_steps": 2 * 10,
+        "ood": 4 * 2,
+    }
+    jobs = {j.name: j for j in policy_jobs(config)}
+    assert jobs["ood-base"].split == "train" and jobs["ood-base-10"].init_from == "ood-base"
+    assert jobs["ood-mcsi-10"].split == "heldout" and jobs["ood-mcsi-10"].training == "mcsi"
+
+
+def test_tiny_benchmark_writes_rows_report_plots_and_video(tiny_run):
+    rows = read_rows(tiny_run / "results.jsonl")
+    assert len(rows) == len({r["key"] for r in rows}) == 168
+    assert all(set(r) >= ROW_FIELDS for r in rows)
+    assert all(r["error"] is None for r in rows)
+    assert {r["method"] for r in rows} == {"base", "+RAS", "+MCSI", "+RAS & MCSI"}
+    m4 = [r for r in rows if r["perturbation"] == "M4"]
+    assert all(r["perturbation_params"] == {"p": 0.4} for r in m4)
+    assert any("<MASK>" in r["instruction"] for r in m4)
+    # base and steered see the same perturbed instruction in the same episode
+    by = {(r["policy"], r["gamma"], r["perturbation"], r["task"]): r["instruction"] for r in rows}
+    assert by[("base", 1.0, "M4", 3)] == by[("base", 1.5, "M4", 3)] == by[("mcsi", 1.5, "M4", 3)]
+    ood = [r for r in rows if "ood" in r["experiments"]]
+    assert {r["task"] for r in ood} == {8, 9} and {r["adapt_steps"] for r in ood} == {10}
+    assert {r["flow_steps"] for r in rows if r["head"] == "flow"} == {2}
+    meta = json.loads((tiny_run / "run.json").read_text())
+    assert meta["seed"] == 0 and "torch" in meta["versions"] and meta["config"]["train"]["steps"] == 30
+    report = (tiny_run / "report.md").read_text()
+    for heading in ("Origin", "M4", "R1", "10-steps", "+RAS & MCSI"):
+        assert heading in report
+    assert list((tiny_run / "plots").glob("*.png"))
+    video = next((tiny_run / "videos").glob("*.mp4"))
+    assert video.stat().st_size > 10_000
+
+
+def test_rebuilding_the_report_from_results(tiny_run, tmp_path):
+    before = (tiny_run / "report.md").read_text()
+    (tiny_run / "report.md").unlink()
+    finish(cli("report", str(tiny_run)))
+    assert (tiny_run / "report.md").read_text() == before
+
+
+def test_kill_9_then_resume_equals_an_uninterrupted_run(tiny_run, tmp_path):
+    p = cli("benchmark", "--config", str(TINY), "--name", "killed", "--runs", str(tmp_path))
+    results = tmp_path / "killed" / "results.jsonl"
+    deadline = time.time() + 300
+    while time.time() < deadline and (not results.exists() or len(results.read_bytes().splitlines()) < 30):
+        time.sleep(0.05)
+    p.send_signal(signal.SIGKILL)
+    p.wait()
+    partial = read_rows(results)
+    assert 30 <= len(partial) < 168, "the kill should land mid-evaluation"
+    # without --resume the run refuses to touch the directory; with another config it refuses too
+    again = cli("benchmark", "--config", str(TINY), "--name", "killed", "--runs", str(tmp_path))
+    assert again.wait() != 0 and b"--resume" in again.stdout.read()
+    changed = tmp_path / "changed.yaml"
+    changed.write_text(yaml.safe_dump({**yaml.safe_load(TINY.read_text()), "seed": 1}))
+    other = cli("benchmark", "--config", str(changed), "--name", "killed", "--runs", str(tmp_path), "--resume")
+    assert other.wait() != 0 and b"another config" in other.stdout.read()
+    finish(cli("benchmark", "--config", str(TINY), "--name", "killed", "--runs", str(tmp_path), "--resume"))
+    lines = results.read_text().splitlines()
+    assert len(lines) == 168  # nothing duplicated
+    resumed = read_rows(results)
+    assert comparable(resumed) == comparable(read_rows(tiny_run / "results.jsonl"))
+    assert comparable([r for r in resumed if r["key"] in {q["key"] for q in partial}]) == comparable(partial)
+
+
+def test_results_log_drops_a_torn_last_line(tmp_path):
+    path = tmp_path / "results.jsonl"
+    with ResultsLog(path) as log:
+        assert log.write([{"key": "a", "x": 1}, {"key": "b", "x": 2}, {"key": "a", "x": 3}]) == 2
+    with path.open("a") as f:
+        f.write('{"key": "c", "x"')  # what kill -9 mid-write leaves
+    assert [r["key"] for r in read_rows(path)] == ["a", "b"]
+    with ResultsLog(path) as log:
+        log.write([{"key": "c", "x": 4}])
+    assert [r["x"] for r in read_rows(path)] == [1, 2, 4]
+
+
+def test_eval_of_a_user_module_and_of_a_failing_policy(tmp_path):
+    out = tmp_path / "user"
+    finish(
+        cli(
+            "eval",
+            "--policy",
+            "benchmark_fixtures.user_policy:make",
+            "--suites",
+            "goal",
+            "--perturbations",
+            "Origin,Blank",
+            "--gammas",
+            "1.0,2.0",
+            "--episodes",
+            "1",
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+        )  # fmt: skip
+    )
+    rows = read_rows(out / "results.jsonl")
+    assert len(rows) == 2 * 2 * 10 and all(r["error"] is None for r in rows)
+    assert (out / "report.md").exists()
+    bad = tmp_path / "bad"
+    finish(
+        cli(
+            "eval",
+            "--policy",
+            "benchmark_fixtures.user_policy:broken",
+            "--suites",
+            "goal",
+            "--perturbations",
+            "Origin",
+            "--gammas",
+            "1.0",
+            "--episodes",
+            "1",
+            "--out",
+            str(bad),
+            "--workers",
+            "1",
+        )  # fmt: skip
+    )
+    rows = read_rows(bad / "results.jsonl")
+    assert len(rows) == 10  # every episode recorded, none silently dropped
+    assert all(not r["success"] and "this policy always fails" in r["error"] for r in rows)
+
+
+def test_eval_of_a_stable_baselines3_model(tmp_path):
+    import gymnasium as gym
+    from rss_gym.wrappers.sb3 import InstructionEncoding, LanguageFeaturesExtractor
+    from stable_baselines3 import PPO
+
+    env = InstructionEncoding(gym.make("rss_gym/TabletopGoal-v0"), encoding="tokens", null_prob=0.1, seed=0)
+    model = PPO("MultiInputPolicy", env, n_steps=64, batch_size=32, n_epochs=1, seed=0, device="cpu",
+                policy_kwargs={"features_extractor_class": LanguageFeaturesExtractor})  # fmt: skip
+    model.learn(64)
+    model.save(tmp_path / "ppo.zip")
+    out = tmp_path / "sb3"
+    finish(
+        cli(
+            "eval",
+            "--policy",
+            f"sb3:{tmp_path / 'ppo.zip'}",
+            "--suites",
+            "goal",
+            "--perturbations",
+            "M4",
+            "--gammas",
+            "1.0,1.5",
+            "--episodes",
+            "1",
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+        )  # fmt: skip
+    )
+    rows = read_rows(out / "results.jsonl")
+    assert len(rows) == 20 and all(r["error"] is None for r in rows)
+    assert {r["method"] for r in rows} == {"base", "+RAS"}
+
+
+@pytest.fixture(scope="module")
+def ray_cluster():
+    """A real Ray cluster on this machine, started with `ray start --head` as a user would."""
+    pytest.importorskip("ray")
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    ray_cli = str(Path(sys.executable).parent / "ray")
+    import secrets
+
+    # Ray clusters authenticate their drivers by token: the cluster and this driver share one.
+    token = {"RAY_AUTH_TOKEN": secrets.token_hex(16), "RAY_USAGE_STATS_ENABLED": "0"}
+    saved = {k: os.environ.get(k) for k in token}
+    os.environ.update(token)
+    env = {**os.environ, "MUJOCO_GL": "egl"}
+    start = [ray_cli, "start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false"]
+    done = subprocess.run(start, env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout + done.stderr
+    yield f"127.0.0.1:{port}"
+    import ray
+
+    ray.shutdown()
+    subprocess.run([ray_cli, "stop", "--force"], env=env, capture_output=True)
+    for k, v in saved.items():
+        if v is None:
+            os.environ.pop(k, None)
+        else:
+            os.environ[k] = v
+
+
+def _pids_running(title: str) -> list[int]:
+    pids = []
+    for proc in Path("/proc").iterdir():
+        if proc.name.isdigit():
+            try:
+                if title in (proc / "cmdline").read_bytes().decode(errors="replace"):
+                    pids.append(int(proc.name))
+            except OSError:
+                pass
+    return pids
+
+
+def test_ray_backend_reruns_the_units_of_a_killed_worker(tiny_run, ray_cluster, tmp_path):
+    import threading
+
+    from rss_gym.benchmark.execution import execute
+
+    config = load_config(TINY)
+    units = [u for u in build_units(config, str(tiny_run / "policies")) if u.policy in ("base", "mcsi")]
+    keys = {e.key for u in units for e in u.episodes}
+    expected = comparable([r for r in read_rows(tiny_run / "results.jsonl") if r["key"] in keys])
+    log = ResultsLog(tmp_path / "results.jsonl")
+    errors = []
+
+    def run():
+        try:
+            execute(units, log, backend="ray", address=ray_cluster, progress=False)
+        except Exception as e:  # noqa: BLE001 - reported by the assertion below
+            errors.append(e)
+
+    thread = threading.Thread(target=run)
+    thread.start()
+    killed = []
+    while thread.is_alive() and not killed:
+        for pid in _pids_running("ray::run_unit"):  # a worker in the middle of a unit
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+            break
+        time.sleep(0.02)
+    thread.join(timeout=600)
+    log.close()
+    assert not errors, errors
+    assert killed, "no Ray worker was seen running a unit"
+    rows = read_rows(tmp_path / "results.jsonl")
+    assert len((tmp_path / "results.jsonl").read_text().splitlines()) == len(keys)
+    assert comparable(rows) == expected  # the killed worker's unit ran again, with the same results
