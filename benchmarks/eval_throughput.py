@@ -7,7 +7,8 @@ Rows (median over repeats; episodes run to the time limit since the policies are
   raw env           one env, random actions, no wrapper: steps/s
   harness, no-op    run_episodes with a policy that returns zeros (1 process, 10 in lockstep)
   + gaussian MLP    the same with an rss-gym Gaussian policy, plain and steered (gamma 1.5)
-  + 2 workers       the benchmark's local backend (execute) on both cores, steered policy
+  + 2 workers       the benchmark's local backend (execute) on both cores, steered policy,
+                    --pool-episodes episodes including the start-up of the two spawned processes
 """
 
 from __future__ import annotations
@@ -56,6 +57,7 @@ def main() -> None:
     parser.add_argument("--suite", default="goal")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--pool-episodes", type=int, default=100, help="episodes for the 2-worker row")
     args = parser.parse_args()
     torch.set_num_threads(1)
     s = rss_gym.suite(args.suite)
@@ -73,7 +75,7 @@ def main() -> None:
     rows: dict[str, list[tuple[float, float]]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         ckpt = save_policy(policy, os.path.join(tmp, "policy"))
-        units = eval_units(str(ckpt), [s.name], ["M4"], [1.5], max(1, args.episodes // len(s.tasks)))
+        units = eval_units(str(ckpt), [s.name], ["M4"], [1.5], max(1, args.pool_episodes // len(s.tasks)))
         for _ in range(args.repeats):
             raw = raw_env_rate(s.env_id, steps)
             rows.setdefault("raw env (1 process)", []).append((raw / s.max_episode_steps, raw))
