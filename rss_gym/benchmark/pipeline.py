@@ -176,6 +176,33 @@ def run_benchmark(
     return write_report(run_dir)
 
 
+def video_episodes(config: dict[str, Any], rows: list[dict]) -> list[tuple[int, int, str]]:
+    """(task, initial state, label) of the episodes to film: first those where +RAS changed the
+    base policy's outcome (the configured perturbation first), then spread over the tasks."""
+    from rss_gym.tasks import suite as get_suite
+
+    v, gamma = config["videos"], float(config["eval"]["gamma"])
+    s = get_suite(v["suite"])
+    outcome = {
+        (r["task"], r["init_state"], r["perturbation"], r["gamma"]): r["success"]
+        for r in rows
+        if r["suite"] == s.name and r["policy"] == "base" and r["flow_steps"] is None
+    }
+    flips = sorted(
+        {
+            (t, k, label)
+            for (t, k, label, g) in outcome
+            if g == 1.0 and outcome.get((t, k, label, gamma)) not in (None, outcome[(t, k, label, g)])
+        },
+        key=lambda e: (e[2] != v["perturbation"], e[2], e[0], e[1]),
+    )
+    count = int(v["count"])
+    spread = [((i * len(s.tasks)) // count, 0, v["perturbation"]) for i in range(count)]
+    chosen = flips[:count]
+    chosen += [e for e in spread if e not in chosen][: count - len(chosen)]
+    return chosen
+
+
 def write_videos(config: dict[str, Any], run_dir: Path, policy_dir: Path) -> list[dict]:
     """The configured side-by-side rollouts (base vs steered), skipped when already written."""
     from rss_gym.benchmark.config import perturbation_spec
@@ -193,12 +220,13 @@ def write_videos(config: dict[str, Any], run_dir: Path, policy_dir: Path) -> lis
         return []
     actor = load_actor(str(source))
     gamma = float(config["eval"]["gamma"])
-    spec_str = perturbation_spec(v["perturbation"])
     out = []
-    for i in range(int(v["count"])):
-        task = (i * len(s.tasks)) // int(v["count"])
-        path = run_dir / "videos" / f"{s.name}_task{task}_{v['perturbation']}.mp4"
-        spec = EpisodeSpec(s.name, task, 0, spec_str, episode_seed(s.name, task, 0, spec_str, int(config["seed"])))
+    from rss_gym.benchmark.results import read_rows
+
+    for task, k, label in video_episodes(config, read_rows(run_dir / "results.jsonl")):
+        spec_str = perturbation_spec(label)
+        path = run_dir / "videos" / f"{s.name}_task{task}_init{k}_{label}.mp4"
+        spec = EpisodeSpec(s.name, task, k, spec_str, episode_seed(s.name, task, k, spec_str, int(config["seed"])))
         if path.exists():
             out.append({"path": str(path)})
             continue

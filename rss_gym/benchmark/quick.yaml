@@ -18,7 +18,7 @@ policy:
   hidden: 256
 
 train:
-  steps: 1000              # optimizer steps per policy
+  steps: 2000              # optimizer steps per policy
   batch_size: 256          # samples per step (plain BC)
   mcsi_k: 4                # MCSI: paraphrases per sample (the grammar teacher's train partition)
   mcsi_batch_size: 128     # MCSI: samples per step, each under its K paraphrases
@@ -52,9 +52,9 @@ experiments:
     steps: [5, 10, 15]
 
 videos:
-  count: 2                 # rollouts recorded, base and steered side by side (0: none)
-  suite: goal
-  perturbation: M6
+  count: 2                 # rollouts recorded, base and steered side by side (0: none): first the
+  suite: goal              # episodes where steering changed the outcome (this perturbation first),
+  perturbation: M6         # then task 0, n/count, ... under this perturbation
   size: 256
 
 workers: null              # local processes (null: one per core)
