@@ -99,6 +99,8 @@ class ResidualSteering:
         self.identity = 1.0 if formulation == "null" else 0.0
         self.last: SteeringOutput | None = None
         self.calls = 0  # forwards of the wrapped function, for measuring
+        # An iterative sampler (sample + velocity, e.g. a flow policy) is guided at every step.
+        self._iterative = callable(getattr(policy, "sample", None)) and callable(getattr(policy, "velocity", None))
 
     def __getattr__(self, name: str) -> Any:  # the policy's other attributes, e.g. to_action
         if name == "policy":
@@ -295,10 +297,8 @@ class ResidualSteering:
         return guided
 
     def __call__(self, *args, **kwargs) -> Any:
-        sampler = getattr(self.policy, "sample", None)
-        velocity = getattr(self.policy, "velocity", None)
-        if callable(sampler) and callable(velocity):
-            return sampler(*args, velocity_fn=self.guide(velocity), **kwargs)
+        if self._iterative:
+            return self.policy.sample(*args, velocity_fn=self.guide(self.policy.velocity), **kwargs)
         if self._is_identity(self.gamma):
             self.calls += 1
             return self.policy(*args, **kwargs)

@@ -21,6 +21,8 @@ GammaFn = Callable[[torch.Tensor, bool], torch.Tensor | float]
 
 
 def linear(cond: torch.Tensor, null: torch.Tensor, gamma, formulation: str, rescale: float) -> torch.Tensor:
+    if rescale == 0 and isinstance(gamma, float):  # one fused op: null + w * (cond - null)
+        return torch.lerp(null, cond, gamma if formulation == "null" else 1.0 + gamma)
     delta = cond - null
     out = (null if formulation == "null" else cond) + gamma * delta
     if rescale > 0 and out.dim() > 1:
