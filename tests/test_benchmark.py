@@ -326,3 +326,13 @@ def test_ray_backend_reruns_the_units_of_a_killed_worker(tiny_run, ray_cluster, 
     rows = read_rows(tmp_path / "results.jsonl")
     assert len((tmp_path / "results.jsonl").read_text().splitlines()) == len(keys)
     assert comparable(rows) == expected  # the killed worker's unit ran again, with the same results
+
+
+def test_the_full_preset_plans_the_papers_protocol():
+    config = load_config(preset="full")
+    units = build_units(config, "/p")
+    eps = [e for u in units for e in u.episodes]
+    table1 = [e for u in units for e in u.episodes if "destructive" in u.experiments[e.key]]
+    assert len(table1) == 4 * 9 * 4 * 10 * 50  # suites x perturbations x methods x tasks x 50 episodes
+    assert {e.init_state for e in eps} == set(range(50))
+    assert len({e.key for e in eps}) == len(eps)
