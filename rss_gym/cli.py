@@ -264,6 +264,7 @@ def eval_(
     workers,
 ):
     """Evaluate any policy under perturbations and steering coefficients; write results and a report."""
+    from rss_gym.benchmark.config import OBFUSCATED_LABELS
     from rss_gym.benchmark.execution import execute
     from rss_gym.benchmark.pipeline import versions
     from rss_gym.benchmark.plan import eval_units
@@ -284,8 +285,8 @@ def eval_(
     steered = [g for g in gamma_list if g != 1.0]
     meta = {
         "name": run_dir.name, "preset": "eval", "seed": seed, "gamma": steered[0] if steered else 1.0,
-        "policy": source, "columns": {"destructive": [x for x in labels if not x.startswith("R")],
-                                      "obfuscated": [x for x in labels if x.startswith("R")]},
+        "policy": source, "columns": {"destructive": [x for x in labels if x not in OBFUSCATED_LABELS],
+                                      "obfuscated": [x for x in labels if x in OBFUSCATED_LABELS]},
         "config": {"suites": suite_names, "perturbations": labels, "gammas": gamma_list, "episodes": episodes},
         "versions": versions(), "command": sys.argv,
     }  # fmt: skip

@@ -174,7 +174,7 @@ def test_eval_of_a_user_module_and_of_a_failing_policy(tmp_path):
             "--suites",
             "goal",
             "--perturbations",
-            "Origin,Blank",
+            "Origin,Rand,R1",
             "--gammas",
             "1.0,2.0",
             "--episodes",
@@ -186,8 +186,15 @@ def test_eval_of_a_user_module_and_of_a_failing_policy(tmp_path):
         )  # fmt: skip
     )
     rows = read_rows(out / "results.jsonl")
-    assert len(rows) == 2 * 2 * 10 and all(r["error"] is None for r in rows)
-    assert (out / "report.md").exists()
+    assert len(rows) == 3 * 2 * 10 and all(r["error"] is None for r in rows)
+    assert {r["perturbation"]: r["experiments"] for r in rows} == {
+        "Origin": ["destructive"], "Rand": ["destructive"], "R1": ["obfuscated"]
+    }  # fmt: skip
+    assert json.loads((out / "run.json").read_text())["columns"] == {
+        "destructive": ["Origin", "Rand"],
+        "obfuscated": ["R1"],
+    }
+    assert "## Table 2" in (out / "report.md").read_text()
     bad = tmp_path / "bad"
     finish(
         cli(

@@ -28,6 +28,7 @@ PERTURBATION_LABELS = {
     "R4": "r4",
 }
 TRAININGS = ("plain", "mcsi")
+OBFUSCATED_LABELS = ("R0", "R1", "R2", "R3", "R4")  # Table 2; the other labels belong to Table 1
 
 
 def _preset(name: str) -> dict[str, Any]:

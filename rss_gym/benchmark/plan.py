@@ -13,7 +13,7 @@ from collections import defaultdict
 from dataclasses import dataclass, field
 from typing import Any
 
-from rss_gym.benchmark.config import perturbation_spec
+from rss_gym.benchmark.config import OBFUSCATED_LABELS, perturbation_spec
 from rss_gym.evaluation.rollouts import EpisodeSpec, episode_seed
 from rss_gym.tasks import suite as get_suite
 from rss_gym.tasks import tasks as get_tasks
@@ -210,7 +210,7 @@ def eval_units(
     Episodes land in the report's tables by their labels: Table 1's columns under "destructive",
     R0-R4 under "obfuscated", and every gamma under "gamma" when more than one steered gamma is given.
     """
-    obfuscated = {"R0", "R1", "R2", "R3", "R4"}
+    obfuscated = set(OBFUSCATED_LABELS)
     steered = [g for g in gammas if g != 1.0]
     main = steered[0] if steered else None
     units = []
