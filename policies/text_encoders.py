@@ -48,12 +48,8 @@ class HashingTextEncoder(nn.Module):
         return super().train(mode)
 
     def forward(self, texts: Sequence[str]) -> torch.Tensor:
-        if self.training or torch.is_grad_enabled():  # each distinct text once (MCSI batches repeat them)
-            unique = list(dict.fromkeys(texts))
-            if len(unique) == len(texts):
-                return self._encode(texts)
-            where = {t: i for i, t in enumerate(unique)}
-            return self._encode(unique)[torch.tensor([where[t] for t in texts])]
+        if self.training or torch.is_grad_enabled():
+            return self._encode(texts)
         cache = self.__dict__.setdefault("_emb_cache", {})
         missing = [t for t in dict.fromkeys(texts) if t not in cache]
         if missing:
