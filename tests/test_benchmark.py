@@ -343,3 +343,40 @@ def test_the_full_preset_plans_the_papers_protocol():
     assert len(table1) == 4 * 9 * 4 * 10 * 50  # suites x perturbations x methods x tasks x 50 episodes
     assert {e.init_state for e in eps} == set(range(50))
     assert len({e.key for e in eps}) == len(eps)
+
+
+def test_local_pool_reruns_the_units_of_a_killed_worker(tiny_run, tmp_path):
+    import threading
+
+    from rss_gym.benchmark.execution import execute
+
+    config = load_config(TINY)
+    units = [u for u in build_units(config, str(tiny_run / "policies")) if u.policy == "base"]
+    keys = {e.key for u in units for e in u.episodes}
+    expected = comparable([r for r in read_rows(tiny_run / "results.jsonl") if r["key"] in keys])
+    log = ResultsLog(tmp_path / "results.jsonl")
+    errors = []
+
+    def run():
+        try:
+            execute(units, log, workers=2, progress=False)
+        except Exception as e:  # noqa: BLE001 - reported by the assertion below
+            errors.append(e)
+
+    thread = threading.Thread(target=run)
+    thread.start()
+    killed = []
+    while thread.is_alive() and not killed:
+        if len(log.keys) >= 10:  # a unit is done, so the workers are busy with the next ones
+            for pid in _pids_running("multiprocessing.spawn"):
+                if Path(f"/proc/{pid}/stat").read_text().split()[3] == str(os.getpid()):  # our pool's
+                    os.kill(pid, signal.SIGKILL)
+                    killed.append(pid)
+                    break
+        time.sleep(0.02)
+    thread.join(timeout=600)
+    log.close()
+    assert not errors, errors
+    assert killed, "no pool worker was killed"
+    assert len((tmp_path / "results.jsonl").read_text().splitlines()) == len(keys)
+    assert comparable(read_rows(tmp_path / "results.jsonl")) == expected
