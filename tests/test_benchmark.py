@@ -44,6 +44,13 @@ def finish(p: subprocess.Popen, timeout: float = 600) -> str:
     return out
 
 
+def run_eval(policy: str, out: Path, perturbations: str, gammas: str) -> list[dict]:
+    """`rss-gym eval` of ``policy`` on Goal, one episode per task and cell, in one process; its rows."""
+    args = ["--suites", "goal", "--perturbations", perturbations, "--gammas", gammas, "--episodes", "1"]
+    finish(cli("eval", "--policy", policy, *args, "--out", str(out), "--workers", "1"))
+    return read_rows(out / "results.jsonl")
+
+
 def comparable(rows: list[dict]) -> list[dict]:
     return sorted(({k: v for k, v in r.items() if k != "wall_time"} for r in rows), key=lambda r: r["key"])
 
@@ -166,26 +173,7 @@ def test_results_log_drops_a_torn_last_line(tmp_path):
 
 def test_eval_of_a_user_module_and_of_a_failing_policy(tmp_path):
     out = tmp_path / "user"
-    finish(
-        cli(
-            "eval",
-            "--policy",
-            "benchmark_fixtures.user_policy:make",
-            "--suites",
-            "goal",
-            "--perturbations",
-            "Origin,Rand,R1",
-            "--gammas",
-            "1.0,2.0",
-            "--episodes",
-            "1",
-            "--out",
-            str(out),
-            "--workers",
-            "1",
-        )  # fmt: skip
-    )
-    rows = read_rows(out / "results.jsonl")
+    rows = run_eval("benchmark_fixtures.user_policy:make", out, "Origin,Rand,R1", "1.0,2.0")
     assert len(rows) == 3 * 2 * 10 and all(r["error"] is None for r in rows)
     assert {r["perturbation"]: r["experiments"] for r in rows} == {
         "Origin": ["destructive"], "Rand": ["destructive"], "R1": ["obfuscated"]
@@ -195,27 +183,7 @@ def test_eval_of_a_user_module_and_of_a_failing_policy(tmp_path):
         "obfuscated": ["R1"],
     }
     assert "## Table 2" in (out / "report.md").read_text()
-    bad = tmp_path / "bad"
-    finish(
-        cli(
-            "eval",
-            "--policy",
-            "benchmark_fixtures.user_policy:broken",
-            "--suites",
-            "goal",
-            "--perturbations",
-            "Origin",
-            "--gammas",
-            "1.0",
-            "--episodes",
-            "1",
-            "--out",
-            str(bad),
-            "--workers",
-            "1",
-        )  # fmt: skip
-    )
-    rows = read_rows(bad / "results.jsonl")
+    rows = run_eval("benchmark_fixtures.user_policy:broken", tmp_path / "bad", "Origin", "1.0")
     assert len(rows) == 10  # every episode recorded, none silently dropped
     assert all(not r["success"] and "this policy always fails" in r["error"] for r in rows)
 
@@ -230,27 +198,7 @@ def test_eval_of_a_stable_baselines3_model(tmp_path):
                 policy_kwargs={"features_extractor_class": LanguageFeaturesExtractor})  # fmt: skip
     model.learn(64)
     model.save(tmp_path / "ppo.zip")
-    out = tmp_path / "sb3"
-    finish(
-        cli(
-            "eval",
-            "--policy",
-            f"sb3:{tmp_path / 'ppo.zip'}",
-            "--suites",
-            "goal",
-            "--perturbations",
-            "M4",
-            "--gammas",
-            "1.0,1.5",
-            "--episodes",
-            "1",
-            "--out",
-            str(out),
-            "--workers",
-            "1",
-        )  # fmt: skip
-    )
-    rows = read_rows(out / "results.jsonl")
+    rows = run_eval(f"sb3:{tmp_path / 'ppo.zip'}", tmp_path / "sb3", "M4", "1.0,1.5")
     assert len(rows) == 20 and all(r["error"] is None for r in rows)
     assert {r["method"] for r in rows} == {"base", "+RAS"}
 
@@ -299,13 +247,14 @@ def _pids_running(title: str) -> list[int]:
     return pids
 
 
-def test_ray_backend_reruns_the_units_of_a_killed_worker(tiny_run, ray_cluster, tmp_path):
+def run_and_kill_a_worker(tiny_run: Path, tmp_path: Path, policies: tuple[str, ...], find_worker, **backend) -> None:
+    """Run the tiny plan's units of ``policies`` with ``backend``, SIGKILL the first worker that
+    ``find_worker()`` names, and check the rows equal the uninterrupted run's, none duplicated."""
     import threading
 
     from rss_gym.benchmark.execution import execute
 
-    config = load_config(TINY)
-    units = [u for u in build_units(config, str(tiny_run / "policies")) if u.policy in ("base", "mcsi")]
+    units = [u for u in build_units(load_config(TINY), str(tiny_run / "policies")) if u.policy in policies]
     keys = {e.key for u in units for e in u.episodes}
     expected = comparable([r for r in read_rows(tiny_run / "results.jsonl") if r["key"] in keys])
     log = ResultsLog(tmp_path / "results.jsonl")
@@ -313,26 +262,47 @@ def test_ray_backend_reruns_the_units_of_a_killed_worker(tiny_run, ray_cluster, 
 
     def run():
         try:
-            execute(units, log, backend="ray", address=ray_cluster, progress=False)
+            execute(units, log, progress=False, **backend)
         except Exception as e:  # noqa: BLE001 - reported by the assertion below
             errors.append(e)
 
     thread = threading.Thread(target=run)
     thread.start()
-    killed = []
-    while thread.is_alive() and not killed:
-        for pid in _pids_running("ray::run_unit"):  # a worker in the middle of a unit
-            os.kill(pid, signal.SIGKILL)
-            killed.append(pid)
-            break
+    killed = None
+    while thread.is_alive() and killed is None:
+        killed = find_worker(log)
+        if killed is not None:
+            os.kill(killed, signal.SIGKILL)
         time.sleep(0.02)
     thread.join(timeout=600)
     log.close()
     assert not errors, errors
-    assert killed, "no Ray worker was seen running a unit"
-    rows = read_rows(tmp_path / "results.jsonl")
+    assert killed is not None, "no worker was killed"
     assert len((tmp_path / "results.jsonl").read_text().splitlines()) == len(keys)
-    assert comparable(rows) == expected  # the killed worker's unit ran again, with the same results
+    assert comparable(read_rows(tmp_path / "results.jsonl")) == expected
+
+
+def test_ray_backend_reruns_the_units_of_a_killed_worker(tiny_run, ray_cluster, tmp_path):
+    def ray_worker_in_a_unit(log):
+        return next(iter(_pids_running("ray::run_unit")), None)
+
+    run_and_kill_a_worker(
+        tiny_run, tmp_path, ("base", "mcsi"), ray_worker_in_a_unit, backend="ray", address=ray_cluster
+    )
+
+
+def test_local_pool_reruns_the_units_of_a_killed_worker(tiny_run, tmp_path):
+    def pool_worker(log):
+        if len(log.keys) < 10:  # let a unit finish first, so that some rows exist before the kill
+            return None
+        ours = [
+            p
+            for p in _pids_running("multiprocessing.spawn")
+            if Path(f"/proc/{p}/stat").read_text().split()[3] == str(os.getpid())
+        ]
+        return ours[0] if ours else None
+
+    run_and_kill_a_worker(tiny_run, tmp_path, ("base",), pool_worker, workers=2)
 
 
 def test_the_full_preset_plans_the_papers_protocol():
@@ -343,40 +313,3 @@ def test_the_full_preset_plans_the_papers_protocol():
     assert len(table1) == 4 * 9 * 4 * 10 * 50  # suites x perturbations x methods x tasks x 50 episodes
     assert {e.init_state for e in eps} == set(range(50))
     assert len({e.key for e in eps}) == len(eps)
-
-
-def test_local_pool_reruns_the_units_of_a_killed_worker(tiny_run, tmp_path):
-    import threading
-
-    from rss_gym.benchmark.execution import execute
-
-    config = load_config(TINY)
-    units = [u for u in build_units(config, str(tiny_run / "policies")) if u.policy == "base"]
-    keys = {e.key for u in units for e in u.episodes}
-    expected = comparable([r for r in read_rows(tiny_run / "results.jsonl") if r["key"] in keys])
-    log = ResultsLog(tmp_path / "results.jsonl")
-    errors = []
-
-    def run():
-        try:
-            execute(units, log, workers=2, progress=False)
-        except Exception as e:  # noqa: BLE001 - reported by the assertion below
-            errors.append(e)
-
-    thread = threading.Thread(target=run)
-    thread.start()
-    killed = []
-    while thread.is_alive() and not killed:
-        if len(log.keys) >= 10:  # a unit is done, so the workers are busy with the next ones
-            for pid in _pids_running("multiprocessing.spawn"):
-                if Path(f"/proc/{pid}/stat").read_text().split()[3] == str(os.getpid()):  # our pool's
-                    os.kill(pid, signal.SIGKILL)
-                    killed.append(pid)
-                    break
-        time.sleep(0.02)
-    thread.join(timeout=600)
-    log.close()
-    assert not errors, errors
-    assert killed, "no pool worker was killed"
-    assert len((tmp_path / "results.jsonl").read_text().splitlines()) == len(keys)
-    assert comparable(read_rows(tmp_path / "results.jsonl")) == expected
