@@ -14,10 +14,12 @@ Rows (median over repeats; episodes run to the time limit since the policies are
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import statistics
 import tempfile
 import time
+from pathlib import Path
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -31,18 +33,14 @@ from rss_gym.benchmark.plan import eval_units  # noqa: E402
 from rss_gym.benchmark.results import ResultsLog  # noqa: E402
 from rss_gym.evaluation.rollouts import EnvPool, EpisodeSpec, run_episodes  # noqa: E402
 
+_spec = importlib.util.spec_from_file_location("env_speed", Path(__file__).with_name("env_speed.py"))
+env_speed = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(env_speed)
+
 
 def raw_env_rate(env_id: str, steps: int) -> float:
-    env = gym.make(env_id)
-    env.reset(seed=0, options={"task": 0, "init_state": 0})
-    env.action_space.seed(0)
-    actions = [env.action_space.sample() for _ in range(steps)]
-    start = time.perf_counter()
-    for a in actions:
-        _, _, terminated, truncated, _ = env.step(a)
-        if terminated or truncated:
-            env.reset()
-    return steps / (time.perf_counter() - start)
+    """Random-action steps per second of one bare env (the same measurement as env_speed.py)."""
+    return env_speed.steps_per_second(gym.make(env_id), steps)
 
 
 def harness_rate(act, specs, pool) -> tuple[float, float]:
@@ -73,6 +71,7 @@ def main() -> None:
     pool = EnvPool()
     zero = lambda batch: np.zeros((len(batch["instruction"]), 4))  # noqa: E731
     rows: dict[str, list[tuple[float, float]]] = {}
+    run_episodes(zero, specs[:10], num_envs=10, pool=pool)  # make the pool's envs before timing
     with tempfile.TemporaryDirectory() as tmp:
         ckpt = save_policy(policy, os.path.join(tmp, "policy"))
         units = eval_units(str(ckpt), [s.name], ["M4"], [1.5], max(1, args.pool_episodes // len(s.tasks)))

@@ -140,8 +140,13 @@ def test_kill_9_then_resume_equals_an_uninterrupted_run(tiny_run, tmp_path):
     deadline = time.time() + 300
     while time.time() < deadline and (not results.exists() or len(results.read_bytes().splitlines()) < 30):
         time.sleep(0.05)
+    workers = _children(p.pid, "spawn_main")
     p.send_signal(signal.SIGKILL)
     p.wait()
+    deadline = time.time() + 15
+    while time.time() < deadline and any(Path(f"/proc/{w}").exists() for w in workers):
+        time.sleep(0.1)
+    assert workers and not any(Path(f"/proc/{w}").exists() for w in workers), "pool workers outlived the driver"
     partial = read_rows(results)
     assert 30 <= len(partial) < 168, "the kill should land mid-evaluation"
     # without --resume the run refuses to touch the directory; with another config it refuses too
@@ -233,6 +238,18 @@ def ray_cluster():
             os.environ.pop(k, None)
         else:
             os.environ[k] = v
+
+
+def _children(parent: int, title: str) -> list[int]:
+    """Live child processes of ``parent`` whose command line holds ``title``."""
+    out = []
+    for pid in _pids_running(title):
+        try:
+            if Path(f"/proc/{pid}/stat").read_text().split()[3] == str(parent):
+                out.append(pid)
+        except OSError:  # it ended meanwhile
+            pass
+    return out
 
 
 def _pids_running(title: str) -> list[int]:

@@ -120,13 +120,27 @@ def execute(
     return {"units": len(todo), "episodes": len(log.keys) - before, "seconds": time.perf_counter() - start}
 
 
+def _exit_with_parent(parent: int) -> None:
+    """Pool initializer: end this worker when the driver is gone (even killed with -9), rather
+    than wait forever on a queue nobody writes to."""
+    import threading
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
 def _run_processes(todo: list[Unit], record, workers: int, retries: int) -> None:
     import multiprocessing as mp
 
     left = list(todo)
     attempts = {u.id: 0 for u in todo}
     while left:
-        with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as ex:
+        ctx = mp.get_context("spawn")
+        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_exit_with_parent, initargs=(os.getpid(),)) as ex:
             futures = {ex.submit(run_unit, u): u for u in left}
             left = []
             while futures:
