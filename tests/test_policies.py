@@ -118,3 +118,19 @@ def test_image_observations_through_the_cnn(head):
     loss.mean().backward()
     assert policy.image_encoder.net[0].weight.grad is not None
     assert policy.to_action(policy(obs)).shape == (3, 4)
+
+
+@pytest.mark.parametrize("encoder", ["hashing", "minilm"])
+def test_an_instruction_embedding_does_not_depend_on_what_else_is_in_the_batch(encoder):
+    """To the last bit: evaluations see the same strings in different batches, and must not drift."""
+    from rss_gym.policies.text_encoders import HashingTextEncoder, MiniLMEncoder
+
+    torch.manual_seed(0)
+    make = (lambda: HashingTextEncoder().eval()) if encoder == "hashing" else MiniLMEncoder
+    texts = ["put the red cube on the plate", "<MASK> the <MASK> cube on <MASK> plate and a much longer tail", ""]
+    batched, alone = make(), make()
+    if encoder == "hashing":
+        alone.load_state_dict(batched.state_dict())
+    with torch.no_grad():
+        first = batched(texts)
+        assert all(torch.equal(first[i], alone([t])[0]) for i, t in enumerate(texts))
