@@ -330,3 +330,18 @@ def test_the_full_preset_plans_the_papers_protocol():
     assert len(table1) == 4 * 9 * 4 * 10 * 50  # suites x perturbations x methods x tasks x 50 episodes
     assert {e.init_state for e in eps} == set(range(50))
     assert len({e.key for e in eps}) == len(eps)
+
+
+def test_a_policy_trains_to_the_same_weights_whatever_ran_before(tmp_path):
+    """A resumed run trains only the policies that are missing; each must come out as in a full run."""
+    import torch
+
+    from rss_gym.benchmark.pipeline import demos_for, train_policy
+
+    config = load_config(TINY)
+    demos = demos_for("goal", config, tmp_path, workers=1, progress=False)
+    job = next(j for j in policy_jobs(config) if j.name == "base")
+    first = train_policy(job, demos, tmp_path / "a", config, progress=False)
+    torch.rand(1000)  # whatever drew random numbers before
+    second = train_policy(job, demos, tmp_path / "b", config, progress=False)
+    assert (first / "model.safetensors").read_bytes() == (second / "model.safetensors").read_bytes()

@@ -104,6 +104,9 @@ def train_policy(job: PolicyJob, demos: Path, policy_dir: Path, config: dict[str
     mcsi = job.training == "mcsi"
     horizon = 8 if job.head == "flow" else 1
     data = DemoDataset(demos, split=job.split, action_horizon=horizon, max_per_task=job.max_per_task)
+    # Seeded here, before the weights are drawn: a resumed run that trains only some policies
+    # must initialise each exactly as an uninterrupted run does.
+    torch.manual_seed(int(config["seed"]))
     if job.init_from:
         policy = load_policy(policy_dir / job.suite / job.init_from).train()
     else:
@@ -125,7 +128,6 @@ def train_policy(job: PolicyJob, demos: Path, policy_dir: Path, config: dict[str
         warmup=min(200, max(1, job.steps // 10)),
         seed=int(config["seed"]),
     )
-    torch.manual_seed(cfg.seed)
     start = time.perf_counter()
     policy, history = train_bc(policy, data, cfg, progress=progress)
     meta = {"job": asdict(job), "train": asdict(cfg), "demos": str(demos), "seconds": time.perf_counter() - start}
