@@ -83,7 +83,7 @@ def load_config(path: str | Path | None = None, preset: str = "quick", **overrid
 
 def validate(config: dict[str, Any]) -> None:
     from rss_gym.policies.base import HEADS, TEXT_ENCODERS
-    from rss_gym.tasks import suite
+    from rss_gym.tasks import suite, tasks
 
     for name in config["suites"]:
         suite(name)  # raises, naming the valid suites
@@ -113,15 +113,9 @@ def validate(config: dict[str, Any]) -> None:
         if bad:
             raise ValueError(f"unknown experiments.gamma.trainings {bad}; valid: {list(TRAININGS)}")
     if ex.get("ood"):
-        heldout = [t for t in _tasks(ex["ood"]["suite"]) if t.split == "heldout"]
+        heldout = [t for t in tasks(ex["ood"]["suite"]) if t.split == "heldout"]
         if not heldout:
             raise ValueError(f"suite {ex['ood']['suite']!r} holds out no task for the OOD experiment")
     workers = config.get("workers")
     if workers is not None and int(workers) < 1:
         raise ValueError(f"workers must be >= 1 or null, got {workers}")
-
-
-def _tasks(suite_name: str):
-    from rss_gym.tasks import tasks
-
-    return tasks(suite_name)

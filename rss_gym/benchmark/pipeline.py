@@ -23,7 +23,7 @@ import yaml
 from rss_gym.benchmark.config import PERTURBATION_LABELS
 from rss_gym.benchmark.execution import execute
 from rss_gym.benchmark.plan import PolicyJob, build_units, policy_jobs
-from rss_gym.benchmark.results import ResultsLog
+from rss_gym.benchmark.results import ResultsLog, read_rows
 
 PACKAGES = ("rss-gym", "torch", "mujoco", "gymnasium", "gymnasium-robotics", "numpy", "stable-baselines3", "ray")
 
@@ -223,8 +223,6 @@ def write_videos(config: dict[str, Any], run_dir: Path, policy_dir: Path) -> lis
     actor = load_actor(str(source))
     gamma = float(config["eval"]["gamma"])
     out = []
-    from rss_gym.benchmark.results import read_rows
-
     for task, k, label in video_episodes(config, read_rows(run_dir / "results.jsonl")):
         spec_str = perturbation_spec(label)
         path = run_dir / "videos" / f"{s.name}_task{task}_init{k}_{label}.mp4"

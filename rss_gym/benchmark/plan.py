@@ -77,6 +77,22 @@ class Unit:
         return "+RAS" if steered else "base"
 
 
+def _chunked(prefix: str, episodes: list[Episode], experiments: dict, batch: int, **fields: Any) -> list[Unit]:
+    """``episodes`` cut, in order, into units of at most ``batch`` with ids ``prefix/0``, ``prefix/1``, ..."""
+    units = []
+    for i in range(0, len(episodes), batch):
+        chunk = tuple(episodes[i : i + batch])
+        units.append(
+            Unit(
+                id=f"{prefix}/{i // batch}",
+                episodes=chunk,
+                experiments={e.key: experiments[e.key] for e in chunk},
+                **fields,
+            )
+        )
+    return units
+
+
 def method_policies(training_gamma: float) -> list[tuple[str, float]]:
     """The paper's four methods as (policy, gamma): base, +RAS, +MCSI, +RAS & MCSI."""
     return [("base", 1.0), ("base", training_gamma), ("mcsi", 1.0), ("mcsi", training_gamma)]
@@ -175,22 +191,19 @@ def build_units(config: dict[str, Any], policy_dir: str) -> list[Unit]:
         groups.items(), key=lambda kv: (kv[0][0], kv[0][1], kv[0][2], kv[0][3] or 0)
     ):
         job = jobs[(suite, policy)]
-        for i in range(0, len(eps), batch):
-            chunk = tuple(eps[i : i + batch])
-            units.append(
-                Unit(
-                    id=f"{suite}/{policy}/gamma{g:g}" + (f"/steps{fs}" if fs else "") + f"/{i // batch}",
-                    source=f"ckpt:{policy_dir}/{suite}/{policy}",
-                    policy=policy,
-                    training=job.training,
-                    head=job.head,
-                    adapt_steps=job.adapt_steps,
-                    gamma=g,
-                    flow_steps=fs,
-                    episodes=chunk,
-                    experiments={ep.key: tuple(sorted(wanted[ep])) for ep in chunk},
-                )
-            )
+        units += _chunked(
+            f"{suite}/{policy}/gamma{g:g}" + (f"/steps{fs}" if fs else ""),
+            eps,
+            {ep.key: tuple(sorted(wanted[ep])) for ep in eps},
+            batch,
+            source=f"ckpt:{policy_dir}/{suite}/{policy}",
+            policy=policy,
+            training=job.training,
+            head=job.head,
+            adapt_steps=job.adapt_steps,
+            gamma=g,
+            flow_steps=fs,
+        )
     return units
 
 
@@ -231,20 +244,17 @@ def eval_units(
                             ex.append("gamma")
                         eps.append(ep)
                         experiments[ep.key] = tuple(ex)
-            for i in range(0, len(eps), batch):
-                chunk = tuple(eps[i : i + batch])
-                units.append(
-                    Unit(
-                        id=f"{s.name}/{name}/gamma{g:g}/{i // batch}",
-                        source=source,
-                        policy=name,
-                        training="plain",
-                        head="",
-                        adapt_steps=None,
-                        gamma=float(g),
-                        flow_steps=flow_steps,
-                        episodes=chunk,
-                        experiments={e.key: experiments[e.key] for e in chunk},
-                    )
-                )
+            units += _chunked(
+                f"{s.name}/{name}/gamma{g:g}",
+                eps,
+                experiments,
+                batch,
+                source=source,
+                policy=name,
+                training="plain",
+                head="",
+                adapt_steps=None,
+                gamma=float(g),
+                flow_steps=flow_steps,
+            )
     return units

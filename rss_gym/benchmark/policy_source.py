@@ -64,8 +64,7 @@ class Actor:
 
     def __init__(self, policy: Callable):
         self.policy = policy
-        torch_module = isinstance(policy, torch.nn.Module)
-        if torch_module:
+        if isinstance(policy, torch.nn.Module):
             policy.eval()
 
     def act_fn(self, gamma: float = 1.0, flow_steps: int | None = None) -> ActFn:

@@ -60,8 +60,10 @@ class EnvPool:
         from rss_gym.wrappers import InstructionNoise
 
         free = self._free.setdefault(suite, [])
-        base = free.pop() if free else gym.make(get_suite(suite).env_id, obs_mode=self.obs_mode)
-        if base not in self._all:
+        if free:
+            base = free.pop()
+        else:
+            base = gym.make(get_suite(suite).env_id, obs_mode=self.obs_mode)
             self._all.append(base)
         return InstructionNoise(base, perturbation)
 
