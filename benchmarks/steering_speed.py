@@ -37,25 +37,29 @@ def main() -> None:
     args = parser.parse_args()
     torch.manual_seed(0)
     instructions = [t.instruction for t in tasks("goal")]
-    print(f"{'head':9s} {'batch':>5s} {'plain ms':>9s} {'steered':>8s} {'naive 2-call':>13s}")
+    print(f"{'head':9s} {'batch':>5s} {'plain ms':>9s} {'steered':>8s} {'naive 2-call':>13s} {'plain at 2B':>12s}")
     for head in ("gaussian", "tokens", "flow"):
         policy = build_policy(PolicyConfig(head=head, state_dim=STATE_DIM, horizon=8 if head == "flow" else 1)).eval()
         steered = ResidualSteering(policy, gamma=1.5)
         naive = ResidualSteering(policy, gamma=1.5, batched=False)
         for b in (1, 64):
             obs = {"state": torch.randn(b, STATE_DIM), "instruction": [instructions[i % 10] for i in range(b)]}
+            # the forward the steered call makes (cond and null stacked), without the wrapper around it
+            doubled = {"state": torch.cat([obs["state"]] * 2), "instruction": obs["instruction"] + [""] * b}
             with torch.no_grad():
                 for model in (policy, steered, naive):  # warm the caches
                     model(obs)
-                t = {name: [] for name in ("plain", "steered", "naive")}
+                policy(doubled)
+                t = {name: [] for name in ("plain", "steered", "naive", "plain2b")}
                 for _ in range(5):  # interleaved rounds
                     t["plain"].append(median_time(lambda: policy(obs), args.repeats // 5))
                     t["steered"].append(median_time(lambda: steered(obs), args.repeats // 5))
                     t["naive"].append(median_time(lambda: naive(obs), args.repeats // 5))
+                    t["plain2b"].append(median_time(lambda: policy(doubled), args.repeats // 5))
             plain = statistics.median(t["plain"])
             print(
                 f"{head:9s} {b:5d} {1000 * plain:9.3f} {statistics.median(t['steered']) / plain:7.2f}x "
-                f"{statistics.median(t['naive']) / plain:12.2f}x"
+                f"{statistics.median(t['naive']) / plain:12.2f}x {statistics.median(t['plain2b']) / plain:11.2f}x"
             )
 
     # MCSI (K = 8) against plain BC: one optimizer step each, same number of samples per step.
