@@ -1,9 +1,18 @@
 """Inference time of ResidualSteering against the plain policy and a naive two-call version, per
 head type at batch 1 and 64 on CPU, and the MCSI training step (K = 8) against a plain BC step.
 
-    python benchmarks/steering_speed.py [--repeats 200]
+    python benchmarks/steering_speed.py [--repeats 300] [--threads 1,2]
 
-All timings in one run, interleaved; medians; ratios to the plain policy.
+All timings in one run, interleaved in rounds; each ratio is the median over rounds of the
+ratio within a round (the machine is noisy). Columns beside the steered call:
+
+- naive 2-call: the policy called with the instruction, then with the null, and combined;
+- plain at 2B: the policy alone on the stacked batch the steered call builds (no wrapper);
+- floor: plain at 2B plus one ``lerp`` of its cond and null halves, the least any steering of
+  the policy can cost; the gap between it and "steered" is the wrapper's own Python work.
+  (The flow head's steered call is ten guided velocity calls, so it has no one-call floor.)
+
+Run once per torch thread count: rss-gym's evaluation runs each worker's policy on one thread.
 """
 
 from __future__ import annotations
@@ -15,6 +24,7 @@ import time
 import torch
 from rss_gym.policies import PolicyConfig, build_policy
 from rss_gym.wrappers import ResidualSteering
+from rss_gym.wrappers.steering_combine import first_tensor
 
 from rss_gym.language import GrammarTeacher
 from rss_gym.tasks import tasks
@@ -31,13 +41,27 @@ def median_time(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeats", type=int, default=200)
-    args = parser.parse_args()
+def interleaved(fns: dict, repeats: int, rounds: int = 10) -> dict[str, tuple[float, float]]:
+    """{name: (median seconds, median ratio to the first fn)} over interleaved rounds."""
+    times = {name: [] for name in fns}
+    for _ in range(rounds):
+        for name, fn in fns.items():
+            times[name].append(median_time(fn, max(repeats // rounds, 5)))
+    base = times[next(iter(fns))]
+    return {
+        name: (statistics.median(t), statistics.median([a / p for a, p in zip(t, base, strict=True)]))
+        for name, t in times.items()
+    }
+
+
+def inference(repeats: int, threads: int) -> None:
+    torch.set_num_threads(threads)
     torch.manual_seed(0)
     instructions = [t.instruction for t in tasks("goal")]
-    print(f"{'head':9s} {'batch':>5s} {'plain ms':>9s} {'steered':>8s} {'naive 2-call':>13s} {'plain at 2B':>12s}")
+    print(f"\ntorch threads: {threads}")
+    print(
+        f"{'head':9s} {'batch':>5s} {'plain ms':>9s} {'steered':>8s} {'naive 2-call':>13s} {'plain at 2B':>12s} {'floor':>6s}"
+    )
     for head in ("gaussian", "tokens", "flow"):
         policy = build_policy(PolicyConfig(head=head, state_dim=STATE_DIM, horizon=8 if head == "flow" else 1)).eval()
         steered = ResidualSteering(policy, gamma=1.5)
@@ -46,21 +70,43 @@ def main() -> None:
             obs = {"state": torch.randn(b, STATE_DIM), "instruction": [instructions[i % 10] for i in range(b)]}
             # the forward the steered call makes (cond and null stacked), without the wrapper around it
             doubled = {"state": torch.cat([obs["state"]] * 2), "instruction": obs["instruction"] + [""] * b}
+
+            def floor(b=b, doubled=doubled):
+                x = first_tensor(policy(doubled))
+                return torch.lerp(x[b:], x[:b], 1.5)
+
+            fns = {
+                "plain": lambda obs=obs: policy(obs),
+                "steered": lambda obs=obs: steered(obs),
+                "naive": lambda obs=obs: naive(obs),
+                "plain2b": lambda doubled=doubled: policy(doubled),
+            }
+            if head != "flow":
+                fns["floor"] = floor
             with torch.no_grad():
-                for model in (policy, steered, naive):  # warm the caches
-                    model(obs)
-                policy(doubled)
-                t = {name: [] for name in ("plain", "steered", "naive", "plain2b")}
-                for _ in range(5):  # interleaved rounds
-                    t["plain"].append(median_time(lambda: policy(obs), args.repeats // 5))
-                    t["steered"].append(median_time(lambda: steered(obs), args.repeats // 5))
-                    t["naive"].append(median_time(lambda: naive(obs), args.repeats // 5))
-                    t["plain2b"].append(median_time(lambda: policy(doubled), args.repeats // 5))
-            plain = statistics.median(t["plain"])
+                for fn in fns.values():  # warm the caches
+                    for _ in range(20):
+                        fn()
+                r = interleaved(fns, repeats)
+            floor_col = f"{r['floor'][1]:5.2f}x" if "floor" in r else f"{'n/a':>6s}"
             print(
-                f"{head:9s} {b:5d} {1000 * plain:9.3f} {statistics.median(t['steered']) / plain:7.2f}x "
-                f"{statistics.median(t['naive']) / plain:12.2f}x {statistics.median(t['plain2b']) / plain:11.2f}x"
+                f"{head:9s} {b:5d} {1000 * r['plain'][0]:9.3f} {r['steered'][1]:7.2f}x "
+                f"{r['naive'][1]:12.2f}x {r['plain2b'][1]:11.2f}x {floor_col}"
             )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--repeats", type=int, default=300, help="calls per timing, spread over 10 rounds")
+    parser.add_argument("--threads", default="1,2", help="comma-separated torch thread counts")
+    args = parser.parse_args()
+    default_threads = torch.get_num_threads()
+    for threads in (int(t) for t in args.threads.split(",")):
+        inference(args.repeats, threads)
+    torch.set_num_threads(default_threads)
+    torch.manual_seed(0)
+    instructions = [t.instruction for t in tasks("goal")]
+    print()
 
     # MCSI (K = 8) against plain BC: one optimizer step each, same number of samples per step.
     teacher = GrammarTeacher("train")

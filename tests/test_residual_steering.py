@@ -83,6 +83,39 @@ def test_steered_output_is_null_plus_gamma_delta(kind):
         torch.testing.assert_close(out.logits, expected)
 
 
+@pytest.mark.parametrize("kind", ["normal", "independent", "squashed"])
+def test_steered_distributions_behave_like_freshly_built_ones(kind):
+    # The fast path copies a Normal / Independent instead of calling __init__: the copy must be
+    # a full distribution: shapes, sampling, log-probs, entropy.
+    policy = OutsidePolicy(kind)
+    o = obs()
+    out = ResidualSteering(policy, gamma=2.5)(o)
+    plain = policy(o)
+    normal = out.base_dist.base_dist if kind == "squashed" else out if kind == "normal" else out.base_dist
+    fresh_normal = Normal(normal.loc.clone(), normal.scale.clone())
+    fresh = {
+        "normal": fresh_normal,
+        "independent": Independent(fresh_normal, 1),
+        "squashed": TransformedDistribution(Independent(fresh_normal, 1), [TanhTransform()]),
+    }[kind]
+    assert (
+        (out.batch_shape, out.event_shape)
+        == (fresh.batch_shape, fresh.event_shape)
+        == (
+            plain.batch_shape,
+            plain.event_shape,
+        )
+    )
+    torch.manual_seed(3)
+    x = out.sample((2,))
+    torch.manual_seed(3)
+    assert torch.equal(x, fresh.sample((2,)))
+    torch.testing.assert_close(out.log_prob(x), fresh.log_prob(x))
+    if kind != "squashed":
+        torch.testing.assert_close(out.entropy(), fresh.entropy())
+        torch.testing.assert_close(out.mean, fresh.mean)
+
+
 def test_log_std_option_combines_log_scales():
     policy = OutsidePolicy("independent")
     o = obs()

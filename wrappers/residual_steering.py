@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 import torch
-from rss_gym.wrappers.steering_combine import FORMULATIONS, combine, combine_halves, first_tensor, split
+from rss_gym.wrappers.steering_combine import FORMULATIONS, Combination, first_tensor, split
 
 log = logging.getLogger(__name__)
 SCHEDULES = ("constant", "linear_decay", "linear_rise")
@@ -124,27 +124,16 @@ class ResidualSteering:
         weight = {"constant": 1.0, "linear_decay": 1.0 - frac, "linear_rise": frac}[self.schedule]
         return self.identity + (self.gamma - self.identity) * weight
 
-    def _gamma_fn(self, gamma, cond: Any, null: Any):
-        adapt = None
+    def _combination(self, gamma, cond: Any = None, null: Any = None) -> Combination:
+        """The rule for one call; in the adaptive mode it needs both branches to weigh each sample."""
+        weight = None
         if self.adaptive is not None and cond is not None:
             c = first_tensor(cond)
             if c is not None:
                 d = (c - first_tensor(null)).flatten(1).norm(dim=1)
                 ratio = d / c.flatten(1).norm(dim=1).clamp(min=1e-8)
-                adapt = (ratio / self.adaptive).clamp(0.0, 1.0)
-
-        def gamma_for(x: torch.Tensor, categorical: bool):
-            g = gamma
-            if isinstance(g, torch.Tensor) and g.dim() > 0:
-                g = g.to(x)
-                if categorical:
-                    g = g[..., None]
-            if adapt is not None:
-                a = adapt.to(x).reshape(-1, *([1] * (x.dim() - 1)))
-                g = self.identity + (g - self.identity) * a
-            return g
-
-        return gamma_for
+                weight = (ratio / self.adaptive).clamp(0.0, 1.0)
+        return Combination(gamma, self.formulation, self.rescale, self.log_std, weight)
 
     # ---- building the two branches -------------------------------------------------------
 
@@ -170,16 +159,15 @@ class ResidualSteering:
         container = args[at] if kind == "arg" else kwargs[at]
         return container[self.instruction_key]
 
-    def _put(self, where, args, kwargs, value):
+    def _put(self, where, args: list, kwargs: dict, value) -> None:
+        """Put ``value`` as the instruction into ``args`` / ``kwargs`` (copies of the call's)."""
         kind, at = where
-        args, kwargs = list(args), dict(kwargs)
         if kind == "kw":
             kwargs[at] = value
         elif kind == "arg":
             args[at] = {**args[at], self.instruction_key: value}
         else:
             kwargs[at] = {**kwargs[at], self.instruction_key: value}
-        return tuple(args), kwargs
 
     def _null_of(self, instruction: Any) -> Any:
         if callable(self.null):
@@ -203,14 +191,6 @@ class ResidualSteering:
                 f"null of shape {tuple(null.shape)} does not fit instructions of shape {tuple(inst.shape)}"
             )
         return null.to(inst).expand_as(inst)
-
-    @staticmethod
-    def _batch_size(instruction: Any) -> int | None:
-        if isinstance(instruction, str):
-            return None
-        if isinstance(instruction, torch.Tensor | np.ndarray):
-            return int(instruction.shape[0])
-        return len(instruction)
 
     def _double(self, x: Any, b: int) -> Any:
         if isinstance(x, torch.Tensor):
@@ -241,11 +221,11 @@ class ResidualSteering:
         where = self._locate(args, kwargs)
         instruction = self._get(where, args, kwargs)
         null = self._null_of(instruction)
-        b = self._batch_size(instruction)
-        if self.batched and b is not None:
-            d_args = tuple(self._double(a, b) for a in args)
+        if self.batched and not isinstance(instruction, str):
+            b = len(instruction)
+            d_args = [self._double(a, b) for a in args]
             d_kwargs = {k: self._double(v, b) for k, v in kwargs.items()}
-            d_args, d_kwargs = self._put(where, d_args, d_kwargs, self._cat(instruction, null))
+            self._put(where, d_args, d_kwargs, self._cat(instruction, null))
             try:
                 self.calls += 1
                 return combine_fn(fn(*d_args, **d_kwargs), b)
@@ -254,7 +234,8 @@ class ResidualSteering:
                 self.batched = False
         self.calls += 2
         cond = fn(*args, **kwargs)
-        n_args, n_kwargs = self._put(where, args, kwargs, null)
+        n_args, n_kwargs = list(args), dict(kwargs)
+        self._put(where, n_args, n_kwargs, null)
         return combine_fn((cond, fn(*n_args, **n_kwargs)), None)
 
     def _branches(self, fn: Callable, args: tuple, kwargs: dict) -> tuple[Any, Any]:
@@ -265,11 +246,11 @@ class ResidualSteering:
         def steer(out, b):
             if b is None:
                 cond, null = out
-                return cond, null, combine(cond, null, self._gamma_fn(gamma, cond, null), *self._knobs())
-            if self.diagnostics or self.adaptive is not None:
+            elif self.diagnostics or self.adaptive is not None:
                 cond, null = split(out, b)
-                return cond, null, combine(cond, null, self._gamma_fn(gamma, cond, null), *self._knobs())
-            return None, None, combine_halves(out, b, self._gamma_fn(gamma, None, None), *self._knobs())
+            else:
+                return None, None, Combination(gamma, self.formulation, self.rescale, self.log_std).halves(out, b)
+            return cond, null, self._combination(gamma, cond, null).pair(cond, null)
 
         cond, null, guided = self._run(fn, args, kwargs, steer)
         if self.diagnostics:
@@ -277,9 +258,6 @@ class ResidualSteering:
             norm = (c - n).flatten(1).norm(dim=1) if c is not None and c.dim() > 0 else None
             self.last = SteeringOutput(cond, null, guided, norm)
         return guided
-
-    def _knobs(self) -> tuple[str, float, bool]:
-        return self.formulation, self.rescale, self.log_std
 
     # ---- public --------------------------------------------------------------------------
 

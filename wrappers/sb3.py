@@ -9,7 +9,6 @@ import numpy as np
 import torch
 from gymnasium import spaces
 from rss_gym.wrappers.residual_steering import ResidualSteering
-from rss_gym.wrappers.steering_combine import combine
 from torch import nn
 
 ENCODINGS = ("minilm", "tokens")
@@ -161,8 +160,7 @@ class SB3ResidualSteering:
         return self.model.predict(observation, state, episode_start, deterministic)
 
     def _combine(self, cond, null):
-        c = self.core
-        return combine(cond, null, c._gamma_fn(self.gamma, cond, null), c.formulation, c.rescale, c.log_std)
+        return self.core._combination(self.gamma, cond, null).pair(cond, null)
 
     def _pair(self, fn, obs):
         return self.core._branches(fn, (obs,), {})

@@ -8,16 +8,13 @@ log-probabilities. Anything else is returned as the conditional output.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import Any
 
 import torch
 from torch.distributions import Categorical, Distribution, Independent, Normal, TransformedDistribution
 
 FORMULATIONS = ("null", "cond")
-
-# gamma_for(x, category_dim) -> a gamma broadcastable to x
-GammaFn = Callable[[torch.Tensor, bool], torch.Tensor | float]
 
 
 def linear(cond: torch.Tensor, null: torch.Tensor, gamma, formulation: str, rescale: float) -> torch.Tensor:
@@ -32,54 +29,74 @@ def linear(cond: torch.Tensor, null: torch.Tensor, gamma, formulation: str, resc
     return out
 
 
-def _steer_tree(
-    cond: Any, null: Any, b: int | None, gamma_for: GammaFn, formulation: str, rescale: float, log_std: bool
-) -> Any:
-    """Walk an output and build the steered one; with ``b``, ``cond`` is ONE output of batch 2B
-    whose first B rows are cond and the rest null (``null`` is then unused)."""
+class Combination:
+    """The steering rule of one call, applied to every leaf of an output.
 
-    def leaves(c: torch.Tensor, n: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor]:
-        if b is None:
-            return c, n
-        if c.dim() == 0 or c.shape[0] != 2 * b:
-            raise TypeError(f"output of shape {tuple(c.shape)} has no batch of {2 * b}")
-        return c[:b], c[b:]
+    ``gamma`` is a float or a per-dimension tensor (over the last dimension, or the action
+    dimension of a Categorical's logits); ``weight`` (B,) in [0, 1], if given, scales each
+    sample's steering toward the identity (the adaptive mode).
+    """
 
-    def lin(c, n, categorical: bool = False, rescale_: float = rescale) -> torch.Tensor:
-        c, n = leaves(c, n)
-        return linear(c, n, gamma_for(c, categorical), formulation, rescale_)
+    def __init__(
+        self,
+        gamma: float | torch.Tensor,
+        formulation: str = "null",
+        rescale: float = 0.0,
+        log_std: bool = False,
+        weight: torch.Tensor | None = None,
+    ):
+        self.gamma, self.formulation, self.rescale, self.log_std, self.weight = (
+            gamma,
+            formulation,
+            rescale,
+            log_std,
+            weight,
+        )
+        self.identity = 1.0 if formulation == "null" else 0.0
+        self._plain = isinstance(gamma, float) and weight is None  # the same gamma for every leaf
 
-    def part(n, name):
-        return None if n is None else getattr(n, name)
+    def pair(self, cond: Any, null: Any) -> Any:
+        """The steered output from the conditional and the null output."""
+        return self._walk(cond, null, None)
 
-    def rec(c, n):
+    def halves(self, out: Any, b: int) -> Any:
+        """The steered output from ONE output of batch 2B whose first B rows are cond, the rest null.
+
+        Builds only the steered result (no intermediate cond / null distributions): the fast path.
+        """
+        return self._walk(out, None, b)
+
+    # ---- the walk -------------------------------------------------------------------------
+
+    def _gamma_for(self, x: torch.Tensor, categorical: bool):
+        g = self.gamma
+        if isinstance(g, torch.Tensor) and g.dim() > 0:
+            g = g.to(x)
+            if categorical:
+                g = g[..., None]
+        if self.weight is not None:
+            w = self.weight.to(x).reshape(-1, *([1] * (x.dim() - 1)))
+            g = self.identity + (g - self.identity) * w
+        return g
+
+    def _lin(self, c: torch.Tensor, n: torch.Tensor | None, b: int | None, categorical=False, rescale=None):
+        if b is not None:
+            c, n = _halves(c, b)
+        g = self.gamma if self._plain else self._gamma_for(c, categorical)
+        return linear(c, n, g, self.formulation, self.rescale if rescale is None else rescale)
+
+    def _walk(self, c: Any, n: Any, b: int | None) -> Any:
         if isinstance(c, torch.Tensor):
-            return lin(c, n) if c.is_floating_point() else leaves(c, n)[0]
-        if isinstance(c, Independent):
-            return Independent(rec(c.base_dist, part(n, "base_dist")), c.reinterpreted_batch_ndims, validate_args=False)
-        if isinstance(c, TransformedDistribution):
-            return TransformedDistribution(rec(c.base_dist, part(n, "base_dist")), c.transforms, validate_args=False)
-        if isinstance(c, Normal):
-            if log_std:
-                scale = lin(c.scale.log(), None if n is None else n.scale.log(), rescale_=0.0).exp()
-            else:
-                scale = leaves(c.scale, part(n, "scale"))[0]
-            return Normal(lin(c.loc, part(n, "loc")), scale, validate_args=False)
-        if isinstance(c, Categorical):
-            return Categorical(
-                logits=lin(c.logits, part(n, "logits"), categorical=True, rescale_=0.0), validate_args=False
-            )
+            if c.is_floating_point():
+                return self._lin(c, n, b)
+            return c if b is None else _halves(c, b)[0]
         if isinstance(c, Distribution):
-            raise TypeError(
-                f"cannot steer a {type(c).__name__}; supported: Normal, Independent, Categorical, TransformedDistribution"
-            )
+            return self._distribution(c, n, b)
         if isinstance(c, Mapping):
-            return type(c)({k: rec(v, None if n is None else n[k]) for k, v in c.items()})
+            return type(c)({k: self._walk(v, None if n is None else n[k], b) for k, v in c.items()})
         if isinstance(c, tuple | list):
-            items = [
-                rec(v, None if n is None else w)
-                for v, w in zip(c, n if n is not None else [None] * len(c), strict=True)
-            ]
+            others = n if n is not None else [None] * len(c)
+            items = [self._walk(v, w, b) for v, w in zip(c, others, strict=True)]
             if isinstance(c, list):
                 return items
             return type(c)(*items) if hasattr(c, "_fields") else tuple(items)
@@ -87,24 +104,53 @@ def _steer_tree(
             raise TypeError(f"cannot split an output of type {type(c).__name__}")
         return c
 
-    return rec(cond, null)
+    def _distribution(self, c: Distribution, n: Distribution | None, b: int | None) -> Distribution:
+        def part(name):
+            return None if n is None else getattr(n, name)
+
+        if isinstance(c, Normal):
+            loc = self._lin(c.loc, part("loc"), b)
+            if self.log_std:
+                scale = self._lin(c.scale.log(), None if n is None else n.scale.log(), b, rescale=0.0).exp()
+            else:
+                scale = c.scale if b is None else _halves(c.scale, b)[0]
+            if type(c) is Normal:
+                return _rebuilt(c, loc.shape, loc=loc, scale=scale)
+            return Normal(loc, scale, validate_args=False)
+        if isinstance(c, Independent):
+            base = self._distribution(c.base_dist, part("base_dist"), b)
+            k = c.reinterpreted_batch_ndims
+            if type(c) is Independent:
+                return _rebuilt(c, base.batch_shape[: len(base.batch_shape) - k], base_dist=base)
+            return Independent(base, k, validate_args=False)
+        if isinstance(c, TransformedDistribution):
+            base = self._distribution(c.base_dist, part("base_dist"), b)
+            return TransformedDistribution(base, c.transforms, validate_args=False)
+        if isinstance(c, Categorical):
+            logits = self._lin(c.logits, part("logits"), b, categorical=True, rescale=0.0)
+            return Categorical(logits=logits, validate_args=False)
+        raise TypeError(
+            f"cannot steer a {type(c).__name__}; supported: Normal, Independent, Categorical, TransformedDistribution"
+        )
 
 
-def combine(
-    cond: Any, null: Any, gamma_for: GammaFn, formulation: str = "null", rescale: float = 0.0, log_std: bool = False
-) -> Any:
-    """The steered output; ``gamma_for(x, is_categorical)`` gives the gamma for a leaf tensor ``x``."""
-    return _steer_tree(cond, null, None, gamma_for, formulation, rescale, log_std)
+def _halves(x: torch.Tensor, b: int) -> tuple[torch.Tensor, torch.Tensor]:
+    if x.dim() == 0 or x.shape[0] != 2 * b:
+        raise TypeError(f"output of shape {tuple(x.shape)} has no batch of {2 * b}")
+    return x[:b], x[b:]
 
 
-def combine_halves(
-    out: Any, b: int, gamma_for: GammaFn, formulation: str = "null", rescale: float = 0.0, log_std: bool = False
-) -> Any:
-    """Like :func:`combine`, on ONE output of batch 2B whose first B rows are cond, the rest null.
-
-    Builds only the steered result (no intermediate cond / null distributions): the fast path.
-    """
-    return _steer_tree(out, None, b, gamma_for, formulation, rescale, log_std)
+def _rebuilt(dist: Distribution, batch_shape: torch.Size, **params: Any) -> Distribution:
+    """A copy of a Normal or Independent with new parameters, without ``__init__``: built as
+    torch's own ``expand`` builds one, since ``__init__``'s broadcasting and argument checks cost
+    more than the steering arithmetic at batch 1. Only for those exact types, which hold nothing
+    but their parameters and shapes; the new parameters already have matching shapes."""
+    new = object.__new__(type(dist))
+    new.__dict__.update(dist.__dict__)
+    new.__dict__.update(params)
+    new._batch_shape = batch_shape
+    new._validate_args = False
+    return new
 
 
 def first_tensor(x: Any) -> torch.Tensor | None:
@@ -133,9 +179,7 @@ def split(out: Any, b: int) -> tuple[Any, Any]:
     The halves of a distribution are rebuilt without argument validation: the whole was valid.
     """
     if isinstance(out, torch.Tensor):
-        if out.dim() == 0 or out.shape[0] != 2 * b:
-            raise TypeError(f"output of shape {tuple(out.shape)} has no batch of {2 * b}")
-        return out[:b], out[b:]
+        return _halves(out, b)
     if isinstance(out, Independent):
         c, n = split(out.base_dist, b)
         k = out.reinterpreted_batch_ndims
