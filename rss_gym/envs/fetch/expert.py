@@ -5,23 +5,20 @@ from __future__ import annotations
 import numpy as np
 
 from rss_gym.envs.skills import CLOSE, HOLD, OPEN, PushSkill, move
+from rss_gym.expert import ScriptedExpert
 
 
-class FetchExpert:
+class FetchExpert(ScriptedExpert):
     """Closed-loop expert over the Fetch env's simulator state; ``act(obs) -> action``."""
 
     def __init__(self, fetch, noise: float = 0.0, seed: int | None = None):
-        self.noise = float(noise)
         self.base = fetch.unwrapped
         self.kind = type(self.base).__name__
         if "Slide" in self.kind:
             raise TypeError("no scripted expert for FetchSlide (a throw the arm cannot repeat reliably)")
-        self.rng = np.random.default_rng(seed)
-        self.reset()
+        super().__init__(noise, seed)
 
-    def reset(self, seed: int | None = None) -> None:
-        if seed is not None:
-            self.rng = np.random.default_rng(seed)
+    def restart(self) -> None:
         self.phase, self.count = "approach", 0
         self.pusher = PushSkill(push_height=0.0, safe_height=0.08, done_distance=0.01)
 
@@ -37,10 +34,7 @@ class FetchExpert:
             action = self.pusher.act(grip, self._site("object0"), goal[:2])
         else:
             action = self._pick_place(grip, self._site("object0"), goal)
-        self.clean_action = np.clip(action, -1.0, 1.0).astype(np.float32)
-        if self.noise > 0:
-            action[:3] += self.rng.normal(0.0, self.noise, 3)
-        return np.clip(action, -1.0, 1.0).astype(np.float32)
+        return self.noisy(action)
 
     def _pick_place(self, grip, obj, goal) -> np.ndarray:
         if self.phase == "approach":

@@ -12,6 +12,7 @@ import yaml
 from gymnasium import spaces
 
 from rss_gym.envs.task_choice import task_index
+from rss_gym.expert import ScriptedExpert
 from rss_gym.instruction_space import instruction_space
 
 
@@ -106,17 +107,14 @@ class MetaWorldMT10LangEnv(gym.Env):
             env.close()
 
 
-class MetaWorldExpert:
+class MetaWorldExpert(ScriptedExpert):
     """Meta-World's own scripted policy for the current task."""
 
     def __init__(self, env: MetaWorldMT10LangEnv, noise: float = 0.0, seed: int | None = None):
-        self.env, self.noise = env, float(noise)
-        self.rng = np.random.default_rng(seed)
-        self.reset()
+        self.env = env
+        super().__init__(noise, seed)
 
-    def reset(self, seed: int | None = None) -> None:
-        if seed is not None:
-            self.rng = np.random.default_rng(seed)
+    def restart(self) -> None:
         self._policies: dict[str, Any] = {}
 
     def act(self, obs) -> np.ndarray:
@@ -127,10 +125,4 @@ class MetaWorldExpert:
             self._policies[name] = ENV_POLICY_MAP[name]()
         state = np.array(obs["state"], dtype=np.float64)
         state[-3:] = self.env.sawyer()._target_pos  # the goal, as the scripted policies expect it
-        action = np.asarray(self._policies[name].get_action(state), dtype=np.float32)
-        self.clean_action = np.clip(action, -1, 1)
-        if self.noise > 0:
-            action = action + self.rng.normal(0.0, self.noise, 4).astype(np.float32) * np.array(
-                [1, 1, 1, 0], np.float32
-            )
-        return np.clip(action, -1, 1)
+        return self.noisy(np.asarray(self._policies[name].get_action(state), dtype=np.float32))

@@ -8,6 +8,7 @@ from rss_gym.envs.skills import CLOSE, HOLD, OPEN, PushSkill, move
 from rss_gym.envs.tabletop import conditions
 from rss_gym.envs.tabletop.env import TabletopEnv
 from rss_gym.envs.tabletop.scene import TABLE_TOP, object_spec
+from rss_gym.expert import ScriptedExpert
 
 LIFT_Z = TABLE_TOP + 0.2
 SAFE_Z = TABLE_TOP + 0.09
@@ -109,7 +110,7 @@ class _Push:
         return self.skill.act(e.grip_pos(), e.pos(self.obj), e.zone_xy(self.zone))
 
 
-class TabletopExpert:
+class TabletopExpert(ScriptedExpert):
     """A scripted expert for a Tabletop env: ``reset()``, then ``act(obs) -> action`` each step.
 
     It reads the simulator state of the env it was made for (as LIBERO's and Meta-World's
@@ -118,13 +119,10 @@ class TabletopExpert:
     """
 
     def __init__(self, env: TabletopEnv, noise: float = 0.0, seed: int | None = None):
-        self.env, self.noise = env, float(noise)
-        self.rng = np.random.default_rng(seed)
-        self.reset()
+        self.env = env
+        super().__init__(noise, seed)
 
-    def reset(self, seed: int | None = None) -> None:
-        if seed is not None:
-            self.rng = np.random.default_rng(seed)
+    def restart(self) -> None:
         self._step_index, self._skill, self._retreating = -1, None, False
 
     def _make_skill(self, verb: str, b):
@@ -153,9 +151,4 @@ class TabletopExpert:
         else:
             self._retreating = False
             action = self._skill.act()
-        # DART-style: the noise widens the states the demonstrations visit, while `clean_action`
-        # keeps the expert's own command there, which is what a cloned policy should learn.
-        self.clean_action = np.clip(action, -1.0, 1.0).astype(np.float32)
-        if self.noise > 0:
-            action[:3] += self.rng.normal(0.0, self.noise, 3)
-        return np.clip(action, -1.0, 1.0).astype(np.float32)
+        return self.noisy(action)
