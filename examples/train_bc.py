@@ -2,6 +2,7 @@
 without ResidualSteering. A single readable file, CleanRL-style: the arguments are the dataclass.
 
     python examples/train_bc.py --suite goal --head flow --mcsi-k 8 --steps 3000
+    python examples/train_bc.py --suite goal --obs-mode pixels --image-size 64   # through the CNN
 
 It collects the demonstrations if the file is missing, trains, saves the checkpoint
 (safetensors + JSON) and TensorBoard logs under runs/, and prints success rates.
@@ -27,6 +28,8 @@ import rss_gym  # noqa: E402
 from rss_gym.demos import collect_demos, env_args  # noqa: E402
 from rss_gym.evaluation import evaluate  # noqa: E402
 
+OBS_MODES = ("state", "pixels", "state+pixels")
+
 
 @dataclass
 class Args:
@@ -35,6 +38,8 @@ class Args:
     text_encoder: str = "hashing"  # hashing (trainable) | minilm (frozen)
     demos: str = ""  # default: runs/demos/<suite>_<n>.hdf5
     episodes_per_task: int = 50
+    obs_mode: str = "state"  # state | pixels | state+pixels (the policy reads what the demos hold)
+    image_size: int = 64  # pixels: square camera images of this size
     steps: int = 2000
     batch_size: int = 256
     mcsi_k: int = 0  # K > 0: MCSI with K paraphrases per sample
@@ -57,19 +62,40 @@ def parse() -> Args:
 def main(args: Args) -> dict:
     torch.manual_seed(args.seed)
     torch.set_num_threads(max(1, os.cpu_count() or 1))
-    demos = Path(args.demos or f"runs/demos/{args.suite}_{args.episodes_per_task}.hdf5")
+    if args.obs_mode not in OBS_MODES:
+        raise SystemExit(f"unknown --obs-mode {args.obs_mode!r}; valid: {list(OBS_MODES)}")
+    pixels = "pixels" in args.obs_mode
+    tag = f"_{args.obs_mode.replace('+', '_')}{args.image_size}" if pixels else ""
+    demos = Path(args.demos or f"runs/demos/{args.suite}_{args.episodes_per_task}{tag}.hdf5")
     if not demos.exists():
-        collect_demos(args.suite, demos, args.episodes_per_task, seed=args.seed)
-    state_dim = None
+        collect_demos(
+            args.suite,
+            demos,
+            args.episodes_per_task,
+            seed=args.seed,
+            obs_mode=args.obs_mode,
+            image_size=args.image_size,
+        )
+    recorded = env_args(demos)
+    assert recorded["suite"] == rss_gym.suite(args.suite).name
+    if recorded.get("obs_mode", "state") != args.obs_mode or (pixels and recorded["image_size"] != args.image_size):
+        raise SystemExit(
+            f"{demos} holds obs_mode={recorded.get('obs_mode')!r}, image_size={recorded.get('image_size')}; "
+            f"asked for {args.obs_mode!r}, {args.image_size}: pass matching --obs-mode / --image-size or another --demos"
+        )
     import h5py
 
     with h5py.File(demos) as f:
-        state_dim = f["data/demo_0/obs/state"].shape[1]
-    assert env_args(demos)["suite"] == rss_gym.suite(args.suite).name
+        state_dim = f["data/demo_0/obs/state"].shape[1] if "state" in args.obs_mode else None
     horizon = args.horizon or (8 if args.head == "flow" else 1)
-    policy = build_policy(
-        PolicyConfig(head=args.head, state_dim=state_dim, horizon=horizon, text_encoder=args.text_encoder)
+    config = PolicyConfig(
+        head=args.head,
+        state_dim=state_dim,
+        image_size=(args.image_size, args.image_size) if pixels else None,
+        horizon=horizon,
+        text_encoder=args.text_encoder,
     )
+    policy = build_policy(config)
     out = Path(args.out or f"runs/bc/{args.suite}_{args.head}" + (f"_mcsi{args.mcsi_k}" if args.mcsi_k else ""))
     cfg = TrainConfig(
         steps=args.steps,
@@ -91,6 +117,8 @@ def main(args: Args) -> dict:
             episodes_per_task=args.eval_episodes,
             perturbation=args.perturbation,
             seed=args.seed,
+            obs_mode=args.obs_mode,
+            image_size=args.image_size,
         )
         results[name] = float(np.mean([e.success for e in episodes]))
     summary = {

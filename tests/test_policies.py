@@ -134,3 +134,27 @@ def test_an_instruction_embedding_does_not_depend_on_what_else_is_in_the_batch(e
     with torch.no_grad():
         first = batched(texts)
         assert all(torch.equal(first[i], alone([t])[0]) for i, t in enumerate(texts))
+
+
+def test_a_pixel_policy_trains_on_camera_demos_and_evaluates_from_the_cli(tmp_path):
+    from click.testing import CliRunner
+
+    from rss_gym.benchmark.results import read_rows
+    from rss_gym.cli import main
+
+    path = tmp_path / "goal_pixels32.hdf5"
+    collect_demos("goal", path, 2, tasks=[7], obs_mode="pixels", image_size=32, workers=1, progress=False)
+    config = PolicyConfig(head="gaussian", image_size=(32, 32), hidden=32, text_dim=16)
+    policy, history = train_bc(
+        build_policy(config), path, TrainConfig(steps=40, batch_size=16, warmup=1), progress=False
+    )
+    assert policy.obs_keys == ("image",) and history[-1]["loss"] < history[0]["loss"]
+    episodes = evaluate(policy.act, "goal", tasks=[7], episodes_per_task=2, obs_mode="pixels", image_size=32)
+    assert len(episodes) == 2 and all(e.error is None and e.steps > 0 for e in episodes)
+    # `rss-gym eval` makes camera envs of the size the checkpoint says, in its workers too
+    save_policy(policy, tmp_path / "ckpt")
+    args = ["eval", "--policy", str(tmp_path / "ckpt"), "--suites", "goal", "--perturbations", "Origin"]
+    result = CliRunner().invoke(main, [*args, "--gammas", "1.5", "--episodes", "1", "--out", str(tmp_path / "ev")])
+    assert result.exit_code == 0, result.output
+    rows = read_rows(tmp_path / "ev" / "results.jsonl")
+    assert len(rows) == 10 and all(r["error"] is None for r in rows), [r["error"] for r in rows][:1]

@@ -24,7 +24,7 @@ from rss_gym.benchmark.results import ResultsLog
 from rss_gym.evaluation.rollouts import EnvPool, EpisodeResult, run_episodes
 
 BACKENDS = ("local", "ray")
-_worker: dict[str, Any] = {"actors": {}, "pool": None}
+_worker: dict[str, Any] = {"actors": {}, "pools": {}}  # pools by (obs_mode, image_size)
 
 
 def run_unit(unit: Unit) -> list[dict]:
@@ -35,16 +35,18 @@ def run_unit(unit: Unit) -> list[dict]:
 
     if unit.source not in _worker["actors"]:
         _worker["actors"][unit.source] = load_actor(unit.source)
-    if _worker["pool"] is None:
-        _worker["pool"] = EnvPool()
-    act = _worker["actors"][unit.source].act_fn(unit.gamma, unit.flow_steps)
+    actor = _worker["actors"][unit.source]
+    if actor.observation not in _worker["pools"]:
+        _worker["pools"][actor.observation] = EnvPool(*actor.observation)
+    pool = _worker["pools"][actor.observation]
+    act = actor.act_fn(unit.gamma, unit.flow_steps)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
         with torch.random.fork_rng():
             torch.manual_seed(zlib.crc32(unit.id.encode()))
             specs = [e.spec_for_env() for e in unit.episodes]
-            results = run_episodes(act, specs, num_envs=len(specs), pool=_worker["pool"])
+            results = run_episodes(act, specs, num_envs=len(specs), pool=pool)
     finally:
         torch.set_num_threads(threads)
     return [episode_row(unit, e, r) for e, r in zip(unit.episodes, results, strict=True)]
@@ -112,8 +114,13 @@ def execute(
     if backend == "ray":
         _run_ray(todo, record, address, retries)
     elif (workers or os.cpu_count() or 1) == 1 or len(todo) <= 1:
-        for unit in todo:
-            record(run_unit(unit))
+        try:
+            for unit in todo:
+                record(run_unit(unit))
+        finally:  # in this process: close the envs (their renderers) rather than leave them to exit
+            for pool in _worker["pools"].values():
+                pool.close()
+            _worker["pools"].clear()
     else:
         _run_processes(todo, record, workers or os.cpu_count() or 1, retries)
     bar.close()

@@ -126,7 +126,12 @@ def run_many(
     jobs = list(jobs)
     workers = default_workers() if workers is None else workers
     if workers <= 1 or len(jobs) <= 1:
-        yield from map(fn, jobs)
+        try:
+            yield from map(fn, jobs)
+        finally:  # in this process: close the envs (their renderers) rather than leave them to exit
+            for env in _ENVS.values():
+                env.close()
+            _ENVS.clear()
         return
     ctx = mp.get_context("spawn")  # MuJoCo's GL contexts do not survive fork
     with ctx.Pool(workers) as pool:

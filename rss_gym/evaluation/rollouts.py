@@ -53,8 +53,8 @@ def episode_seed(suite: str, task: int, k: int, perturbation: str, seed: int) ->
 class EnvPool:
     """Envs of each suite, made once and reused across batches (making one costs ~35 ms)."""
 
-    def __init__(self, obs_mode: str = "state"):
-        self.obs_mode, self._free, self._all = obs_mode, {}, []
+    def __init__(self, obs_mode: str = "state", image_size: int = 128):
+        self.obs_mode, self.image_size, self._free, self._all = obs_mode, image_size, {}, []
 
     def take(self, suite: str, perturbation: str) -> gym.Env:
         from rss_gym.wrappers import InstructionNoise
@@ -63,7 +63,7 @@ class EnvPool:
         if free:
             base = free.pop()
         else:
-            base = gym.make(get_suite(suite).env_id, obs_mode=self.obs_mode)
+            base = gym.make(get_suite(suite).env_id, obs_mode=self.obs_mode, image_size=self.image_size)
             self._all.append(base)
         return InstructionNoise(base, perturbation)
 
@@ -186,6 +186,7 @@ def evaluate(
     seed: int = 0,
     num_envs: int = 8,
     obs_mode: str = "state",
+    image_size: int = 128,
     progress: bool = False,
 ) -> list[EpisodeResult]:
     """Run ``act`` (batched observations -> (N, 4) actions) on fixed initial states 0..episodes-1.
@@ -203,7 +204,7 @@ def evaluate(
         for t in task_ids
         for k in range(episodes_per_task)
     ]
-    pool = EnvPool(obs_mode)
+    pool = EnvPool(obs_mode, image_size)
     try:
         return run_episodes(act, specs, num_envs, pool, progress=progress)
     finally:
