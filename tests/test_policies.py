@@ -158,3 +158,21 @@ def test_a_pixel_policy_trains_on_camera_demos_and_evaluates_from_the_cli(tmp_pa
     assert result.exit_code == 0, result.output
     rows = read_rows(tmp_path / "ev" / "results.jsonl")
     assert len(rows) == 10 and all(r["error"] is None for r in rows), [r["error"] for r in rows][:1]
+
+
+def test_instruction_sensitivity_is_zero_for_a_policy_that_ignores_the_instruction():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "instruction_sensitivity.py"
+    spec = importlib.util.spec_from_file_location("instruction_sensitivity", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    policy = _policy("gaussian").eval()
+    listening = bench.measure(policy, "goal", states=1)
+    assert listening["delta"] > 0.01 and listening["swap"] > 0.01
+    with torch.no_grad():  # the instruction's embedding no longer reaches the action
+        policy.text_proj.weight.zero_()
+        policy.text_proj.bias.zero_()
+    deaf = bench.measure(policy, "goal", states=1)
+    assert deaf["delta"] == 0 and deaf["swap"] == 0 and deaf["picks"] <= 0.1  # only task 0 "wins", by tie-break

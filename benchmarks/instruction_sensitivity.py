@@ -1,0 +1,77 @@
+"""How much a trained policy's action depends on its instruction, per suite: the part of the
+action that ResidualSteering amplifies, and whether the instruction picks the right motion.
+
+    python benchmarks/instruction_sensitivity.py --policies runs/quick/policies [--states 10]
+
+``--policies`` holds one checkpoint per suite (``<dir>/<suite>/<name>``, as ``rss-gym benchmark``
+writes them; ``--name base`` by default). At the first observation of each task from fixed
+initial states 0..N-1, with the motion part of the action (xyz):
+
+  delta   ||a(s, l) - a(s, "")|| / ||a(s, l)||, l the task's instruction: what the instruction
+          adds over the null one (RAS scales this difference; near 0, steering has nothing to amplify)
+  swap    the mean of ||a(s, l') - a(s, l)|| / ||a(s, l)|| over the suite's other instructions l'
+  picks   how often, among all the suite's instructions, the task's own gives the action closest
+          (cosine) to the expert's first action there (chance: 1 / number of tasks)
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from rss_gym.policies import load_policy  # noqa: E402
+
+import rss_gym  # noqa: E402
+
+
+def cosine(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return (a @ b) / (np.linalg.norm(a, axis=-1) * np.linalg.norm(b) + 1e-8)
+
+
+def measure(policy, suite: str, states: int) -> dict[str, float]:
+    s = rss_gym.suite(suite)
+    instructions = [t.instruction for t in s.tasks]
+    env = gym.make(s.env_id)
+    delta, swap, picks = [], [], []
+    for task in range(len(s.tasks)):
+        for k in range(states):
+            obs, _ = env.reset(seed=0, options={"task": task, "init_state": k})
+            expert = rss_gym.expert(env).act(obs)[:3]
+            texts = [*instructions, ""]
+            torch.manual_seed(0)  # the flow head samples: the same noise for every instruction
+            acts = policy.act({"state": np.stack([obs["state"]] * len(texts)), "instruction": texts})[:, :3]
+            own, others, null = acts[task], np.delete(acts[:-1], task, axis=0), acts[-1]
+            scale = np.linalg.norm(own) + 1e-8
+            delta.append(np.linalg.norm(own - null) / scale)
+            swap.append(np.linalg.norm(others - own, axis=1).mean() / scale)
+            picks.append(int(np.argmax(cosine(acts[:-1], expert)) == task))
+    env.close()
+    return {"delta": float(np.mean(delta)), "swap": float(np.mean(swap)), "picks": float(np.mean(picks))}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--policies", required=True, help="directory with <suite>/<name> checkpoints")
+    parser.add_argument("--name", default="base", help="checkpoint name inside each suite's directory")
+    parser.add_argument("--suites", default="spatial,object,goal,long")
+    parser.add_argument("--states", type=int, default=10, help="fixed initial states per task")
+    args = parser.parse_args()
+    print(f"{'suite':8s} {'delta':>6s} {'swap':>6s} {'picks':>6s} {'chance':>6s}")
+    for suite in args.suites.split(","):
+        path = Path(args.policies) / suite / args.name
+        if not path.exists():
+            print(f"{suite:8s} (no checkpoint at {path})")
+            continue
+        r = measure(load_policy(path), suite, args.states)
+        chance = 1 / len(rss_gym.suite(suite).tasks)
+        print(f"{suite:8s} {r['delta']:6.2f} {r['swap']:6.2f} {r['picks']:6.0%} {chance:6.0%}")
+
+
+if __name__ == "__main__":
+    main()
