@@ -249,7 +249,7 @@ class ResidualSteering:
             elif self.diagnostics or self.adaptive is not None:
                 cond, null = split(out, b)
             else:
-                return None, None, Combination(gamma, self.formulation, self.rescale, self.log_std).halves(out, b)
+                return None, None, self._combination(gamma).halves(out, b)
             return cond, null, self._combination(gamma, cond, null).pair(cond, null)
 
         cond, null, guided = self._run(fn, args, kwargs, steer)

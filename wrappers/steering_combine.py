@@ -45,13 +45,8 @@ class Combination:
         log_std: bool = False,
         weight: torch.Tensor | None = None,
     ):
-        self.gamma, self.formulation, self.rescale, self.log_std, self.weight = (
-            gamma,
-            formulation,
-            rescale,
-            log_std,
-            weight,
-        )
+        self.gamma, self.formulation, self.rescale = gamma, formulation, rescale
+        self.log_std, self.weight = log_std, weight
         self.identity = 1.0 if formulation == "null" else 0.0
         self._plain = isinstance(gamma, float) and weight is None  # the same gamma for every leaf
 

@@ -36,9 +36,10 @@ def run_unit(unit: Unit) -> list[dict]:
     if unit.source not in _worker["actors"]:
         _worker["actors"][unit.source] = load_actor(unit.source)
     actor = _worker["actors"][unit.source]
-    if actor.observation not in _worker["pools"]:
-        _worker["pools"][actor.observation] = EnvPool(*actor.observation)
-    pool = _worker["pools"][actor.observation]
+    observation = actor.observation  # (obs_mode, image_size)
+    if observation not in _worker["pools"]:
+        _worker["pools"][observation] = EnvPool(*observation)
+    pool = _worker["pools"][observation]
     act = actor.act_fn(unit.gamma, unit.flow_steps)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)

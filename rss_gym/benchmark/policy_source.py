@@ -122,15 +122,6 @@ class SB3Actor(Actor):
         self.keys = [k for k in space.spaces if k != "instruction"]
         self.policy = self.model
 
-    @property
-    def observation(self) -> tuple[str, int | tuple[int, int]]:
-        """The env's ``(obs_mode, image_size)`` for this policy: an rss-gym policy says what it
-        reads (state, camera images or both); any other policy gets state vectors."""
-        keys = getattr(self.policy, "obs_keys", ("state",))
-        mode = "+".join(name for key, name in (("state", "state"), ("image", "pixels")) if key in keys)
-        size = getattr(getattr(self.policy, "config", None), "image_size", None)
-        return mode or "state", tuple(size) if size else 128
-
     def act_fn(self, gamma: float = 1.0, flow_steps: int | None = None) -> ActFn:
         from rss_gym.wrappers.sb3 import SB3ResidualSteering
 

@@ -53,7 +53,7 @@ def episode_seed(suite: str, task: int, k: int, perturbation: str, seed: int) ->
 class EnvPool:
     """Envs of each suite, made once and reused across batches (making one costs ~35 ms)."""
 
-    def __init__(self, obs_mode: str = "state", image_size: int = 128):
+    def __init__(self, obs_mode: str = "state", image_size: int | tuple[int, int] = 128):
         self.obs_mode, self.image_size, self._free, self._all = obs_mode, image_size, {}, []
 
     def take(self, suite: str, perturbation: str) -> gym.Env:
