@@ -11,6 +11,8 @@ ratio within a round (the machine is noisy). Columns beside the steered call:
 - floor: plain at 2B plus one ``lerp`` of its cond and null halves, the least any steering of
   the policy can cost; the gap between it and "steered" is the wrapper's own Python work.
   (The flow head's steered call is ten guided velocity calls, so it has no one-call floor.)
+- inlined (Gaussian head only): the whole steered call written out for this one policy, with
+  no instruction search and no generality: what a wrapper specialised to it would cost.
 
 Run once per torch thread count: rss-gym's evaluation runs each worker's policy on one thread.
 """
@@ -24,7 +26,7 @@ import time
 import torch
 from rss_gym.policies import PolicyConfig, build_policy
 from rss_gym.wrappers import ResidualSteering
-from rss_gym.wrappers.steering_combine import first_tensor
+from rss_gym.wrappers.steering_combine import _rebuilt, first_tensor
 
 from rss_gym.language import GrammarTeacher
 from rss_gym.tasks import tasks
@@ -60,7 +62,7 @@ def inference(repeats: int, threads: int) -> None:
     instructions = [t.instruction for t in tasks("goal")]
     print(f"\ntorch threads: {threads}")
     print(
-        f"{'head':9s} {'batch':>5s} {'plain ms':>9s} {'steered':>8s} {'naive 2-call':>13s} {'plain at 2B':>12s} {'floor':>6s}"
+        f"{'head':9s} {'batch':>5s} {'plain ms':>9s} {'steered':>8s} {'naive 2-call':>13s} {'plain at 2B':>12s} {'floor':>6s} {'inlined':>8s}"
     )
     for head in ("gaussian", "tokens", "flow"):
         policy = build_policy(PolicyConfig(head=head, state_dim=STATE_DIM, horizon=8 if head == "flow" else 1)).eval()
@@ -75,6 +77,14 @@ def inference(repeats: int, threads: int) -> None:
                 x = first_tensor(policy(doubled))
                 return torch.lerp(x[b:], x[:b], 1.5)
 
+            def inlined(obs=obs, b=b):
+                s = obs["state"]
+                out = policy({"state": torch.cat([s, s]), "instruction": obs["instruction"] + [""] * b})
+                base = out.base_dist
+                loc = torch.lerp(base.loc[b:], base.loc[:b], 1.5)
+                normal = _rebuilt(base, loc.shape, loc=loc, scale=base.scale[:b])
+                return _rebuilt(out, loc.shape[:-1], base_dist=normal)
+
             fns = {
                 "plain": lambda obs=obs: policy(obs),
                 "steered": lambda obs=obs: steered(obs),
@@ -83,15 +93,18 @@ def inference(repeats: int, threads: int) -> None:
             }
             if head != "flow":
                 fns["floor"] = floor
+            if head == "gaussian":
+                fns["inlined"] = inlined
             with torch.no_grad():
                 for fn in fns.values():  # warm the caches
                     for _ in range(20):
                         fn()
                 r = interleaved(fns, repeats)
             floor_col = f"{r['floor'][1]:5.2f}x" if "floor" in r else f"{'n/a':>6s}"
+            inlined_col = f"{r['inlined'][1]:7.2f}x" if "inlined" in r else f"{'n/a':>8s}"
             print(
                 f"{head:9s} {b:5d} {1000 * r['plain'][0]:9.3f} {r['steered'][1]:7.2f}x "
-                f"{r['naive'][1]:12.2f}x {r['plain2b'][1]:11.2f}x {floor_col}"
+                f"{r['naive'][1]:12.2f}x {r['plain2b'][1]:11.2f}x {floor_col} {inlined_col}"
             )
 
 
