@@ -125,34 +125,48 @@ def train_bc(
         desc=f"train {policy.config.head}" + (f" mcsi k={cfg.mcsi_k}" if hoods else ""),
         disable=not progress,
     )
-    for step in bar:
-        b = rng.integers(n, size=cfg.batch_size)
-        instructions = [instr_all[i] for i in b]
-        drop = rng.random(cfg.batch_size) < cfg.cond_dropout
-        if hoods is None:
-            texts = [NULL_INSTRUCTION if dr else t for t, dr in zip(instructions, drop, strict=True)]
-            rows = torch.as_tensor(b)
-            k = 1
-        else:  # Expected Semantic Loss: every sample under each of its K paraphrases
-            k = cfg.mcsi_k
-            texts = [NULL_INSTRUCTION if dr else p for t, dr in zip(instructions, drop, strict=True) for p in hoods(t)]
-            rows = torch.as_tensor(b).repeat_interleave(k)
-        obs = {key: obs_all[key][rows] for key in keys}
-        obs["instruction"] = texts
-        loss = policy.loss(obs, actions_all[rows]).view(-1, k).mean(1).mean()
-        opt.zero_grad(set_to_none=True)
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(policy.parameters(), cfg.grad_clip)
-        opt.step()
-        sched.step()
-        ema.update(policy)
-        if step % cfg.log_every == 0 or step == cfg.steps - 1:
-            row = {"step": step, "loss": loss.item(), "lr": sched.get_last_lr()[0], "time": time.perf_counter() - start}
-            history.append(row)
-            bar.set_postfix(loss=f"{row['loss']:.3f}")
-            if writer:
-                writer.add_scalar("train/loss", row["loss"], step)
-                writer.add_scalar("train/lr", row["lr"], step)
+    was_deterministic = torch.are_deterministic_algorithms_enabled()
+    # On two or more threads a backward op accumulates in a thread-dependent order at large
+    # batches: without this, the same seed gives weights that differ in the last bits.
+    torch.use_deterministic_algorithms(True)
+    try:
+        for step in bar:
+            b = rng.integers(n, size=cfg.batch_size)
+            instructions = [instr_all[i] for i in b]
+            drop = rng.random(cfg.batch_size) < cfg.cond_dropout
+            if hoods is None:
+                texts = [NULL_INSTRUCTION if dr else t for t, dr in zip(instructions, drop, strict=True)]
+                rows = torch.as_tensor(b)
+                k = 1
+            else:  # Expected Semantic Loss: every sample under each of its K paraphrases
+                k = cfg.mcsi_k
+                texts = [
+                    NULL_INSTRUCTION if dr else p for t, dr in zip(instructions, drop, strict=True) for p in hoods(t)
+                ]
+                rows = torch.as_tensor(b).repeat_interleave(k)
+            obs = {key: obs_all[key][rows] for key in keys}
+            obs["instruction"] = texts
+            loss = policy.loss(obs, actions_all[rows]).view(-1, k).mean(1).mean()
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(policy.parameters(), cfg.grad_clip)
+            opt.step()
+            sched.step()
+            ema.update(policy)
+            if step % cfg.log_every == 0 or step == cfg.steps - 1:
+                row = {
+                    "step": step,
+                    "loss": loss.item(),
+                    "lr": sched.get_last_lr()[0],
+                    "time": time.perf_counter() - start,
+                }
+                history.append(row)
+                bar.set_postfix(loss=f"{row['loss']:.3f}")
+                if writer:
+                    writer.add_scalar("train/loss", row["loss"], step)
+                    writer.add_scalar("train/lr", row["lr"], step)
+    finally:
+        torch.use_deterministic_algorithms(was_deterministic)
     if writer:
         writer.close()
     return ema.model.eval(), history

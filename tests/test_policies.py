@@ -176,3 +176,25 @@ def test_instruction_sensitivity_is_zero_for_a_policy_that_ignores_the_instructi
         policy.text_proj.bias.zero_()
     deaf = bench.measure(policy, "goal", states=1)
     assert deaf["delta"] == 0 and deaf["swap"] == 0 and deaf["picks"] <= 0.1  # only task 0 "wins", by tie-break
+
+
+def test_training_twice_with_the_same_seed_gives_the_same_weights_on_two_threads(demos):
+    # At batch 256 on two threads a backward op accumulates in a thread-dependent order: the same
+    # seed gave weights differing in the last bits, and a rerun of the benchmark other results.
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        weights = []
+        for _ in range(2):
+            torch.manual_seed(0)
+            policy, _ = train_bc(
+                build_policy(PolicyConfig(head="gaussian", state_dim=84)),
+                demos,
+                TrainConfig(steps=200, batch_size=256, warmup=10),
+                progress=False,
+            )
+            weights.append(b"".join(t.numpy().tobytes() for t in policy.state_dict().values()))
+    finally:
+        torch.set_num_threads(threads)
+    assert weights[0] == weights[1]
+    assert not torch.are_deterministic_algorithms_enabled()  # the caller's setting is restored
