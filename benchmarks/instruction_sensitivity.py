@@ -3,15 +3,21 @@ action that ResidualSteering amplifies, and whether the instruction picks the ri
 
     python benchmarks/instruction_sensitivity.py --policies runs/quick/policies [--states 10]
 
-``--policies`` holds one checkpoint per suite (``<dir>/<suite>/<name>``, as ``rss-gym benchmark``
-writes them; ``--name base`` by default). At the first observation of each task from fixed
-initial states 0..N-1, with the motion part of the action (xyz):
+``--policies`` holds the checkpoints as ``rss-gym benchmark`` writes them: ``<dir>/<suite>/<name>``
+for a suite's own policy, else the shared ``<dir>/all/<name>`` (``--name base`` by default). At
+the first observation of each task from fixed initial states 0..N-1, with the motion part of the
+action (xyz):
 
-  delta   ||a(s, l) - a(s, "")|| / ||a(s, l)||, l the task's instruction: what the instruction
+  delta   ||a(s, l) - a(s, null)|| / ||a(s, l)||, l the task's instruction: what the instruction
           adds over the null one (RAS scales this difference; near 0, steering has nothing to amplify)
   swap    the mean of ||a(s, l') - a(s, l)|| / ||a(s, l)|| over the suite's other instructions l'
-  picks   how often, among all the suite's instructions, the task's own gives the action closest
-          (cosine) to the expert's first action there (chance: 1 / number of tasks)
+  picks   how often the policy, given the task's own instruction, makes the task's expert's
+          motion rather than another task's: each instruction l of the suite has its expert's
+          motion e_l(s) in this very scene (a fresh expert of task l, so no hidden phase is
+          involved), and the policy's action under the own instruction must be closest (cosine)
+          to an e_l that is the own task's motion (cos(e_l, e_own) > 0.95: tasks whose experts
+          start the same way, e.g. "put the red cube on the plate" and "... in the bowl", are
+          not told apart by a first motion). Chance: 1 / the number of distinct motions.
 """
 
 from __future__ import annotations
@@ -34,6 +40,25 @@ def cosine(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (a @ b) / (np.linalg.norm(a, axis=-1) * np.linalg.norm(b) + 1e-8)
 
 
+def expert_motions(env, obs) -> np.ndarray:
+    """(tasks, 3): the first motion of each task's expert in the env's current scene."""
+    base = env.unwrapped
+    own, out = base.task, []
+    try:
+        for t in base.suite.tasks:
+            base.task = t
+            out.append(rss_gym.expert(env).act(obs)[:3])
+    finally:
+        base.task = own
+    return np.asarray(out)
+
+
+def find_checkpoint(root: Path, suite: str, name: str) -> Path:
+    """``root/<suite>/<name>`` if that suite has its own policy, else the shared ``root/all/<name>``."""
+    own = root / suite / name
+    return own if own.exists() else root / "all" / name
+
+
 def measure(policy, suite: str, states: int) -> dict[str, float]:
     s = rss_gym.suite(suite)
     instructions = [t.instruction for t in s.tasks]
@@ -42,15 +67,16 @@ def measure(policy, suite: str, states: int) -> dict[str, float]:
     for task in range(len(s.tasks)):
         for k in range(states):
             obs, _ = env.reset(seed=0, options={"task": task, "init_state": k})
-            expert = rss_gym.expert(env).act(obs)[:3]
-            texts = [*instructions, ""]
+            motions = expert_motions(env, obs)
+            texts = [*instructions, getattr(policy, "null_instruction", "")]
             torch.manual_seed(0)  # the flow head samples: the same noise for every instruction
             acts = policy.act({"state": np.stack([obs["state"]] * len(texts)), "instruction": texts})[:, :3]
             own, others, null = acts[task], np.delete(acts[:-1], task, axis=0), acts[-1]
             scale = np.linalg.norm(own) + 1e-8
             delta.append(np.linalg.norm(own - null) / scale)
             swap.append(np.linalg.norm(others - own, axis=1).mean() / scale)
-            picks.append(int(np.argmax(cosine(acts[:-1], expert)) == task))
+            nearest = motions[int(np.argmax(cosine(motions, own)))]
+            picks.append(int(cosine(nearest[None], motions[task])[0] > 0.95))
     env.close()
     return {"delta": float(np.mean(delta)), "swap": float(np.mean(swap)), "picks": float(np.mean(picks))}
 
@@ -64,7 +90,7 @@ def main() -> None:
     args = parser.parse_args()
     print(f"{'suite':8s} {'delta':>6s} {'swap':>6s} {'picks':>6s} {'chance':>6s}")
     for suite in args.suites.split(","):
-        path = Path(args.policies) / suite / args.name
+        path = find_checkpoint(Path(args.policies), suite, args.name)
         if not path.exists():
             print(f"{suite:8s} (no checkpoint at {path})")
             continue

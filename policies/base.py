@@ -9,11 +9,12 @@ from typing import Any
 import numpy as np
 import torch
 from rss_gym.policies.obs_encoders import ImageEncoder, StateEncoder
-from rss_gym.policies.text_encoders import HashingTextEncoder, MiniLMEncoder
+from rss_gym.policies.text_encoders import NULL_INSTRUCTION, NULL_TOKEN, HashingTextEncoder, MiniLMEncoder
 from torch import nn
 
 HEADS = ("gaussian", "flow", "tokens")
 TEXT_ENCODERS = ("hashing", "minilm")
+NULLS = ("token", "empty")  # the null instruction: a dedicated learned token, or the empty string
 
 
 @dataclass
@@ -31,6 +32,7 @@ class PolicyConfig:
     horizon: int = 1  # actions per prediction (the flow head's chunk)
     flow_steps: int = 10
     bins: int = 21
+    null_instruction: str = "token"  # what condition dropout and steering's null branch feed: see NULLS
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self):
@@ -38,6 +40,8 @@ class PolicyConfig:
             raise ValueError(f"unknown head {self.head!r}; valid heads: {list(HEADS)}")
         if self.text_encoder not in TEXT_ENCODERS:
             raise ValueError(f"unknown text_encoder {self.text_encoder!r}; valid: {list(TEXT_ENCODERS)}")
+        if self.null_instruction not in NULLS:
+            raise ValueError(f"unknown null_instruction {self.null_instruction!r}; valid: {list(NULLS)}")
         if self.state_dim is None and self.image_size is None:
             raise ValueError("a policy needs a state_dim, an image_size or both")
         if self.image_size is not None:
@@ -61,7 +65,15 @@ class LanguagePolicy(nn.Module):
     """Base of the BC policies: ``features(obs)`` fuses the observation and the instruction.
 
     ``obs`` is a dict with ``"state"`` and/or ``"image"`` tensors of batch B and ``"instruction"``,
-    a list of B strings (``""`` is the null instruction).
+    a list of B strings. :attr:`null_instruction` is the policy's null (what condition dropout
+    trains and ``ResidualSteering`` feeds its null branch): with ``null_instruction="token"`` a
+    dedicated learned embedding that no text reaches, so that the blank instruction ``""`` is a
+    text like any other; with ``"empty"`` the empty string itself.
+
+    The instruction's embedding conditions the observation features by FiLM (a per-feature scale
+    and shift, as in RT-1 and BC-Z) and is also concatenated to them. A frozen text encoder's
+    embeddings are centred and scaled with statistics of the training instructions (see
+    :meth:`fit_text`), as the state is.
     """
 
     def __init__(self, config: PolicyConfig):
@@ -75,19 +87,55 @@ class LanguagePolicy(nn.Module):
         n_obs = (c.state_dim is not None) + (c.image_size is not None)
         self.fuse_dim = c.hidden * n_obs + c.hidden
         self.text_proj = nn.Linear(text_out, c.hidden)
+        self.film = nn.Linear(c.hidden, 2 * c.hidden * n_obs)
+        nn.init.zeros_(self.film.weight)  # starts as plain concatenation
+        nn.init.zeros_(self.film.bias)
+        self.register_buffer("text_mean", torch.zeros(text_out))
+        self.register_buffer("text_scale", torch.ones(()))
+        self.null_embedding = nn.Parameter(torch.zeros(c.hidden)) if c.null_instruction == "token" else None
 
     @property
     def obs_keys(self) -> tuple[str, ...]:
         return tuple(k for k, m in (("state", self.state_encoder), ("image", self.image_encoder)) if m is not None)
 
+    @property
+    def null_instruction(self) -> str:
+        """The instruction that stands for "no instruction" for this policy."""
+        return NULL_TOKEN if self.config.null_instruction == "token" else NULL_INSTRUCTION
+
+    @property
+    def text_frozen(self) -> bool:
+        return not any(p.requires_grad for p in self.text.parameters())
+
+    @torch.no_grad()
+    def fit_text(self, instructions: Sequence[str]) -> None:
+        """Centre and scale a frozen encoder's embeddings by the training instructions' statistics.
+
+        One scale for all dimensions (the RMS distance to the mean), so that the encoder's geometry,
+        which places a paraphrase near its instruction, is kept. A trainable encoder is left as is.
+        """
+        texts = [t for t in dict.fromkeys(instructions) if t != self.null_instruction]
+        if not self.text_frozen or len(texts) < 2:
+            return
+        emb = self.text(texts)
+        self.text_mean.copy_(emb.mean(0))
+        self.text_scale.copy_((emb - emb.mean(0)).pow(2).sum(-1).mean().sqrt().clamp(min=1e-6))
+
     def encode_text(self, instructions: Sequence[str]) -> torch.Tensor:
-        """Embeddings of the instructions, each distinct string encoded once per call."""
+        """(B, hidden) embeddings of the instructions, each distinct string encoded once per call."""
         unique = list(dict.fromkeys(instructions))
-        emb = self.text(unique)
-        if len(unique) == len(instructions):
-            return self.text_proj(emb)
-        index = {t: i for i, t in enumerate(unique)}
-        return self.text_proj(emb[torch.tensor([index[t] for t in instructions], device=emb.device)])
+        texts = [t for t in unique if t != self.null_instruction or self.null_embedding is None]
+        rows = []
+        if texts:
+            rows.append(self.text_proj((self.text(texts) - self.text_mean) / self.text_scale))
+        if len(texts) < len(unique):
+            rows.append(self.null_embedding[None])
+            texts = [*texts, self.null_instruction]
+        emb = torch.cat(rows) if len(rows) > 1 else rows[0]
+        if texts == list(instructions):
+            return emb
+        index = {t: i for i, t in enumerate(texts)}
+        return emb[torch.tensor([index[t] for t in instructions], device=emb.device)]
 
     def features(self, obs: Mapping[str, Any]) -> torch.Tensor:
         parts = []
@@ -95,8 +143,10 @@ class LanguagePolicy(nn.Module):
             parts.append(self.state_encoder(obs["state"]))
         if self.image_encoder is not None:
             parts.append(self.image_encoder(obs["image"]))
-        parts.append(self.encode_text(list(obs["instruction"])))
-        return torch.cat(parts, dim=-1)
+        text = self.encode_text(list(obs["instruction"]))
+        scale, shift = self.film(text).chunk(2, dim=-1)
+        observed = torch.cat(parts, dim=-1)
+        return torch.cat([observed * (1 + scale) + shift, text], dim=-1)
 
     # ---- what every head provides -------------------------------------------------------
 

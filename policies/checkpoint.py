@@ -49,7 +49,8 @@ def load_policy(directory: str | Path) -> LanguagePolicy:
     """The policy saved in ``directory``, in eval mode. No code from the file is executed."""
     directory = Path(directory)
     config = json.loads((directory / "config.json").read_text())
-    policy = build_policy(PolicyConfig(**config["policy"]))
+    # Checkpoints from before the null token was a choice were trained with the empty string as null.
+    policy = build_policy(PolicyConfig(**{"null_instruction": "empty", **config["policy"]}))
     missing, unexpected = policy.load_state_dict(load_file(directory / "model.safetensors"), strict=False)
     missing = [k for k in missing if not k.startswith(FROZEN_PREFIXES)]
     if missing or unexpected:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import torch
 from rss_gym.policies.base import LanguagePolicy, PolicyConfig, mlp
 from torch.distributions import Independent, Normal
@@ -21,10 +23,14 @@ class GaussianPolicy(LanguagePolicy):
     def loss(self, obs, actions: torch.Tensor) -> torch.Tensor:
         # The mean learns by squared error and the scale by the likelihood of the detached mean:
         # plain Gaussian NLL lets a wide scale excuse a poor mean (it underfits the expert badly).
-        dist = self(obs).base_dist
+        mean, log_std = self.head(self.features(obs)).chunk(2, dim=-1)
+        log_std = log_std.clamp(-5.0, 1.0)
         target = actions[:, 0]
-        mse = ((dist.loc - target) ** 2).sum(-1)
-        nll = -Normal(dist.loc.detach(), dist.scale).log_prob(target).sum(-1)
+        mse = ((mean - target) ** 2).sum(-1)
+        # Normal(mean.detach(), exp(log_std)).log_prob(target), without building the distribution
+        nll = (0.5 * ((target - mean.detach()) * torch.exp(-log_std)) ** 2 + log_std + 0.5 * math.log(2 * math.pi)).sum(
+            -1
+        )
         return mse + 0.1 * nll
 
     def to_action(self, output: Independent) -> torch.Tensor:

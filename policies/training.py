@@ -2,7 +2,7 @@
 
 MCSI (Monte Carlo Syntactic Integration): each sample's loss is the mean of the policy loss over
 K paraphrases of its instruction from a teacher (the paper's Expected Semantic Loss). Condition
-dropout replaces the instruction by the null one (``""``) with probability ``cond_dropout``, so
+dropout replaces the instruction by the policy's null instruction with probability ``cond_dropout``, so
 that the policy learns the null branch ``ResidualSteering`` needs.
 """
 
@@ -17,7 +17,6 @@ from pathlib import Path
 import numpy as np
 import torch
 from rss_gym.policies.base import LanguagePolicy
-from rss_gym.policies.text_encoders import NULL_INSTRUCTION
 from tqdm import tqdm
 
 from rss_gym.demos.dataset import DemoDataset
@@ -46,15 +45,20 @@ class EMA:
 
     def __init__(self, model: torch.nn.Module, decay: float):
         self.decay, self.model, self.updates = decay, copy.deepcopy(model).eval(), 0
+        # Only the trained weights move; frozen ones (a pretrained text encoder) are copies already.
+        trained = {n for n, p in model.named_parameters() if p.requires_grad}
+        self._names = [n for n, _ in model.named_parameters() if n in trained]
+        own = dict(self.model.named_parameters())
+        self._params = [own[n] for n in self._names]
         for p in self.model.parameters():
             p.requires_grad_(False)
-        self._params = list(self.model.parameters())
 
     @torch.no_grad()
     def update(self, model: torch.nn.Module) -> None:
         self.updates += 1
         d = min(self.decay, (1 + self.updates) / (10 + self.updates))
-        torch._foreach_lerp_(self._params, [p.detach() for p in model.parameters()], 1 - d)
+        source = dict(model.named_parameters())
+        torch._foreach_lerp_(self._params, [source[n].detach() for n in self._names], 1 - d)
         for e, b in zip(self.model.buffers(), model.buffers(), strict=True):
             e.copy_(b)
 
@@ -96,6 +100,7 @@ def train_bc(
     )
     if policy.state_encoder is not None and not policy.state_encoder.fitted:  # fine-tuning keeps its statistics
         policy.state_encoder.fit(torch.as_tensor(np.concatenate([d.obs["state"] for d in data.demos])).float())
+        policy.fit_text([d.instruction for d in data.demos])
     hoods = None
     if cfg.mcsi_k > 0:
         hoods = Neighbourhoods(teacher or make_teacher(cfg.teacher), cfg.mcsi_k, cfg.seed)
@@ -106,6 +111,7 @@ def train_bc(
     instr_all = [d.instruction for d in data.demos for _ in range(len(d.actions))]
     actions_all = torch.stack([data[i]["actions"] for i in range(len(data))])
     n = len(data)
+    null = policy.null_instruction
 
     opt = torch.optim.AdamW(
         [p for p in policy.parameters() if p.requires_grad], lr=cfg.lr, weight_decay=cfg.weight_decay, foreach=True
@@ -135,14 +141,12 @@ def train_bc(
             instructions = [instr_all[i] for i in b]
             drop = rng.random(cfg.batch_size) < cfg.cond_dropout
             if hoods is None:
-                texts = [NULL_INSTRUCTION if dr else t for t, dr in zip(instructions, drop, strict=True)]
+                texts = [null if dr else t for t, dr in zip(instructions, drop, strict=True)]
                 rows = torch.as_tensor(b)
                 k = 1
             else:  # Expected Semantic Loss: every sample under each of its K paraphrases
                 k = cfg.mcsi_k
-                texts = [
-                    NULL_INSTRUCTION if dr else p for t, dr in zip(instructions, drop, strict=True) for p in hoods(t)
-                ]
+                texts = [null if dr else p for t, dr in zip(instructions, drop, strict=True) for p in hoods(t)]
                 rows = torch.as_tensor(b).repeat_interleave(k)
             obs = {key: obs_all[key][rows] for key in keys}
             obs["instruction"] = texts

@@ -128,7 +128,7 @@ def perturb(text, all_, names, params, suite_name, seed, markdown) -> None:
     """Print perturbations of TEXT (or of each task of --suite)."""
     from rss_gym.language import PERTURBATIONS
     from rss_gym.language import perturb as apply
-    from rss_gym.tasks import tasks
+    from rss_gym.tasks import suites, tasks
 
     if (text is None) == (suite_name is None):
         raise click.UsageError("give a TEXT or --suite, not both")
@@ -136,7 +136,9 @@ def perturb(text, all_, names, params, suite_name, seed, markdown) -> None:
     kwargs = _params(params)
     if kwargs and len(chosen) > 1:
         raise click.UsageError("--param applies to a single --name")
-    items = [(text, None, ())]
+    # swap draws another task's instruction: for a TEXT, any task of the suites
+    everyone = tuple(t.instruction for name in suites() for t in tasks(name))
+    items = [(text, None, (), everyone)]
     if suite_name is not None:
         import gymnasium as gym
 
@@ -146,12 +148,23 @@ def perturb(text, all_, names, params, suite_name, seed, markdown) -> None:
         items = []
         for t in tasks(suite_name):  # the scene's own objects serve as R4's distractors
             info = env.reset(options={"task": t.index, "init_state": 0})[1]
-            items.append((t.instruction, t.intent, info["distractors"]))
+            items.append((t.instruction, t.intent, info["distractors"], info["alternatives"]))
     if markdown:
         click.echo("| instruction | " + " | ".join(chosen) + " |")
         click.echo("|---" * (len(chosen) + 1) + "|")
-    for i, (instruction, intent, distractors) in enumerate(items):
-        outs = [apply(n, instruction, seed=seed + i, intent=intent, distractors=distractors, **kwargs) for n in chosen]
+    for i, (instruction, intent, distractors, alternatives) in enumerate(items):
+        outs = [
+            apply(
+                n,
+                instruction,
+                seed=seed + i,
+                intent=intent,
+                distractors=distractors,
+                alternatives=alternatives,
+                **kwargs,
+            )
+            for n in chosen
+        ]
         if markdown:
             click.echo(f"| {instruction} | " + " | ".join(o.replace("|", "/") for o in outs) + " |")
         else:

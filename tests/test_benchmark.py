@@ -75,7 +75,7 @@ def test_config_names_bad_keys_and_values(tmp_path):
     path.write_text("preset: full\neval: {gamma: 2.0}\n")
     c = load_config(path)
     assert c["eval"] == {"episodes_per_task": 50, "gamma": 2.0, "batch": 10}
-    assert load_config()["eval"]["episodes_per_task"] == 1  # the quick preset is the default
+    assert load_config()["eval"]["episodes_per_task"] == 3  # the quick preset is the default
 
 
 def test_plan_shares_episodes_between_experiments_and_is_deterministic():
@@ -98,6 +98,9 @@ def test_plan_shares_episodes_between_experiments_and_is_deterministic():
         "ood": 4 * 2,
     }
     jobs = {j.name: j for j in policy_jobs(config)}
+    # the main tables' base and MCSI policies are each one policy for all the suites
+    assert jobs["base"].suite == jobs["mcsi"].suite == "all" and jobs["base"].trains_on == ("goal",)
+    assert all(u.source.endswith("/all/" + u.policy) for u in units if u.policy in ("base", "mcsi"))
     assert jobs["ood-base"].split == "train" and jobs["ood-base-10"].init_from == "ood-base"
     assert jobs["ood-mcsi-10"].split == "heldout" and jobs["ood-mcsi-10"].training == "mcsi"
 
@@ -327,7 +330,7 @@ def test_the_full_preset_plans_the_papers_protocol():
     units = build_units(config, "/p")
     eps = [e for u in units for e in u.episodes]
     table1 = [e for u in units for e in u.episodes if "destructive" in u.experiments[e.key]]
-    assert len(table1) == 4 * 9 * 4 * 10 * 50  # suites x perturbations x methods x tasks x 50 episodes
+    assert len(table1) == 4 * 10 * 4 * 10 * 50  # suites x perturbations (Swap too) x methods x tasks x 50 episodes
     assert {e.init_state for e in eps} == set(range(50))
     assert len({e.key for e in eps}) == len(eps)
 
@@ -341,7 +344,7 @@ def test_a_policy_trains_to_the_same_weights_whatever_ran_before(tmp_path):
     config = load_config(TINY)
     demos = demos_for("goal", config, tmp_path, workers=1, progress=False)
     job = next(j for j in policy_jobs(config) if j.name == "base")
-    first = train_policy(job, demos, tmp_path / "a", config, progress=False)
+    first = train_policy(job, [demos], tmp_path / "a", config, progress=False)
     torch.rand(1000)  # whatever drew random numbers before
-    second = train_policy(job, demos, tmp_path / "b", config, progress=False)
+    second = train_policy(job, [demos], tmp_path / "b", config, progress=False)
     assert (first / "model.safetensors").read_bytes() == (second / "model.safetensors").read_bytes()

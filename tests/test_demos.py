@@ -18,7 +18,7 @@ def test_collect_cli_writes_robomimic_layout(tmp_path):
         assert sorted(f["data"].keys()) == [f"demo_{i}" for i in range(6)]
         g = f["data/demo_0"]
         n = g.attrs["num_samples"]
-        assert g["obs/state"].shape == (n, 84) and g["actions"].shape == (n, 4)
+        assert g["obs/state"].shape == (n, 184) and g["actions"].shape == (n, 4)
         assert g["executed_actions"].shape == (n, 4) and (g["executed_actions"][()] != g["actions"][()]).any()
         assert g["rewards"].shape == (n,) and g["dones"][-1] and not g["dones"][:-1].any()
         assert g["rewards"][-1] == 1.0
@@ -46,7 +46,7 @@ def test_loader_yields_torch_batches(tmp_path):
     assert sample["actions"].shape == (5, 4)
     assert torch.equal(sample["actions"][0], sample["actions"][-1])  # padded with the last action
     batch = next(iter(demo_loader(path, batch_size=16, action_horizon=5)))
-    assert batch["state"].shape == (16, 121) and batch["state"].dtype == torch.float32
+    assert batch["state"].shape == (16, 184) and batch["state"].dtype == torch.float32
     assert batch["actions"].shape == (16, 5, 4)
     assert isinstance(batch["instruction"], list) and len(batch["instruction"]) == 16
     heldout = DemoDataset(path, split="heldout")

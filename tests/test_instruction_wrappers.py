@@ -36,6 +36,18 @@ def test_instruction_noise_per_step_and_compositions():
     assert env.reset(seed=0)[1]["perturbation"] == "r1+mask:p=0.2"
 
 
+def test_swap_under_instruction_noise_asks_for_another_task_of_the_suite():
+    env = InstructionNoise(gym.make("rss_gym/TabletopGoal-v0", task=0), "swap", seed=0)
+    goal = {t.instruction for t in rss_gym.suite("goal").tasks}
+    seen = set()
+    for s in range(20):
+        obs, info = env.reset(seed=s)
+        assert info["instruction_original"] == "put the red cube on the plate" != obs["instruction"]
+        assert obs["instruction"] in goal and env.observation_space.contains(obs)
+        seen.add(obs["instruction"])
+    assert len(seen) > 4
+
+
 def test_instruction_noise_uses_the_scene_for_r4_and_the_split_for_ood():
     env = InstructionNoise(gym.make("rss_gym/TabletopGoal-v0"), "r4", seed=0)
     for s in range(5):

@@ -16,6 +16,7 @@ NAMES = sorted(PERTURBATIONS)
 CORPUS = Path(__file__).parent / "data" / "libero_instructions.tsv"
 LIBERO = [row[2] for row in list(csv.reader(CORPUS.open(), delimiter="\t"))[1:]]
 CHARSET = set(INSTRUCTION_CHARSET)
+ALTERNATIVES = ("press the button", "put the red cube on the plate")  # what swap draws from
 
 
 def test_registry_declares_the_papers_taxonomy():
@@ -32,16 +33,16 @@ def test_registry_declares_the_papers_taxonomy():
 @given(text=st.text(max_size=300), seed=st.integers(0, 2**31 - 1))
 def test_no_perturbation_crashes_or_leaves_the_charset(text, seed):
     for name in NAMES:
-        out = perturb(name, text, seed=seed)
+        out = perturb(name, text, seed=seed, alternatives=ALTERNATIVES)
         assert set(out) <= CHARSET and len(out) <= INSTRUCTION_MAX_LENGTH
-        assert out == perturb(name, text, seed=seed), name
+        assert out == perturb(name, text, seed=seed, alternatives=ALTERNATIVES), name
 
 
 @pytest.mark.parametrize("name", NAMES)
 def test_edge_texts(name):
     long = "put the red cube on the plate and " * 300  # about 10,000 characters
     for text in ["", " ", long, "é" * 50, "\n\t"]:
-        out = perturb(name, text, seed=1)
+        out = perturb(name, text, seed=1, alternatives=ALTERNATIVES)
         assert set(out) <= CHARSET and len(out) <= INSTRUCTION_MAX_LENGTH
 
 
@@ -123,7 +124,18 @@ def test_r4_names_a_scene_distractor_through_negation():
 @pytest.mark.parametrize("name", NAMES)
 def test_every_perturbation_works_on_libero(name):
     for text in LIBERO:
-        out = perturb(name, text, seed=0)
+        out = perturb(name, text, seed=0, alternatives=ALTERNATIVES)
         assert set(out) <= CHARSET
         if name in ("r0", "r1", "r2", "r4", "multi", "polite", "verbose"):
             assert parse_instruction(out) == parse_instruction(text), (text, out)
+
+
+def test_swap_gives_another_tasks_instruction_and_needs_some():
+    goal = [t.instruction for t in rss_gym.suite("goal").tasks]
+    outs = {perturb("swap", goal[0], seed=s, alternatives=goal) for s in range(40)}
+    assert outs <= set(goal[1:]) and len(outs) > 5  # never the task's own, drawn over the others
+    assert perturb("swap", goal[0], seed=3, alternatives=goal) == perturb("swap", goal[0], seed=3, alternatives=goal)
+    with pytest.raises(ValueError, match="swap needs the instructions of the other tasks"):
+        perturb("swap", goal[0], seed=0)
+    with pytest.raises(ValueError, match="swap needs"):
+        perturb("swap", goal[0], seed=0, alternatives=[goal[0]])

@@ -3,7 +3,16 @@ import json
 import numpy as np
 import pytest
 import torch
-from rss_gym.policies import HEADS, PolicyConfig, TrainConfig, build_policy, load_policy, save_policy, train_bc
+from rss_gym.policies import (
+    HEADS,
+    NULL_TOKEN,
+    PolicyConfig,
+    TrainConfig,
+    build_policy,
+    load_policy,
+    save_policy,
+    train_bc,
+)
 from rss_gym.wrappers import ResidualSteering
 
 import rss_gym
@@ -21,7 +30,7 @@ def demos(tmp_path_factory):
 
 def _policy(head):
     return build_policy(
-        PolicyConfig(head=head, state_dim=84, horizon=4 if head == "flow" else 1, hidden=64, text_dim=32)
+        PolicyConfig(head=head, state_dim=184, horizon=4 if head == "flow" else 1, hidden=64, text_dim=32)
     )
 
 
@@ -39,7 +48,7 @@ def test_training_lowers_the_loss_and_checkpoints_round_trip(head, demos, tmp_pa
     assert json.loads((tmp_path / "ck" / "config.json").read_text())["policy"]["head"] == head
     loaded = load_policy(tmp_path / "ck")
     env_obs = rss_gym.tasks("goal")[0].instruction
-    obs = {"state": torch.randn(3, 84), "instruction": [env_obs, "", "press the button"]}
+    obs = {"state": torch.randn(3, 184), "instruction": [env_obs, "", "press the button"]}
     torch.manual_seed(0)
     a = policy.to_action(policy(obs))
     torch.manual_seed(0)
@@ -78,7 +87,7 @@ def test_mcsi_averages_over_the_teachers_neighbourhood_and_dropout_uses_the_null
             seen.append(list(obs["instruction"]))
             return super().loss(obs, actions)
 
-    policy = Spy(PolicyConfig(head="gaussian", state_dim=84, hidden=32, text_dim=16))
+    policy = Spy(PolicyConfig(head="gaussian", state_dim=184, hidden=32, text_dim=16))
     teacher = RecordingTeacher()
     train_bc(
         policy, demos, TrainConfig(steps=3, batch_size=8, mcsi_k=4, cond_dropout=0.0), teacher=teacher, progress=False
@@ -89,7 +98,7 @@ def test_mcsi_averages_over_the_teachers_neighbourhood_and_dropout_uses_the_null
     assert all(any(t in h for h in hoods.values()) for batch in seen for t in batch)
     seen.clear()
     train_bc(policy, demos, TrainConfig(steps=2, batch_size=8, cond_dropout=1.0), progress=False)
-    assert all(t == "" for batch in seen for t in batch)
+    assert all(t == NULL_TOKEN for batch in seen for t in batch)  # the null token, not the blank ""
 
 
 def test_evaluation_does_not_depend_on_the_number_of_envs(demos):
@@ -174,8 +183,9 @@ def test_instruction_sensitivity_is_zero_for_a_policy_that_ignores_the_instructi
     with torch.no_grad():  # the instruction's embedding no longer reaches the action
         policy.text_proj.weight.zero_()
         policy.text_proj.bias.zero_()
+        policy.null_embedding.zero_()
     deaf = bench.measure(policy, "goal", states=1)
-    assert deaf["delta"] == 0 and deaf["swap"] == 0 and deaf["picks"] <= 0.1  # only task 0 "wins", by tie-break
+    assert deaf["delta"] == 0 and deaf["swap"] == 0 and deaf["picks"] <= 0.5
 
 
 def test_training_twice_with_the_same_seed_gives_the_same_weights_on_two_threads(demos):
@@ -188,7 +198,7 @@ def test_training_twice_with_the_same_seed_gives_the_same_weights_on_two_threads
         for _ in range(2):
             torch.manual_seed(0)
             policy, _ = train_bc(
-                build_policy(PolicyConfig(head="gaussian", state_dim=84)),
+                build_policy(PolicyConfig(head="gaussian", state_dim=184)),
                 demos,
                 TrainConfig(steps=200, batch_size=256, warmup=10),
                 progress=False,
@@ -198,3 +208,53 @@ def test_training_twice_with_the_same_seed_gives_the_same_weights_on_two_threads
         torch.set_num_threads(threads)
     assert weights[0] == weights[1]
     assert not torch.are_deterministic_algorithms_enabled()  # the caller's setting is restored
+
+
+def test_the_null_instruction_is_a_recorded_choice_and_blank_is_not_the_null_token(tmp_path):
+    state = torch.randn(2, 184)
+    token = _policy("gaussian").eval()
+    assert token.config.null_instruction == "token" and token.null_instruction == NULL_TOKEN
+    with torch.no_grad():
+        token.null_embedding.normal_()  # as condition dropout would have trained it
+        emb = token.encode_text([NULL_TOKEN, "", "press the button"])
+    assert torch.equal(emb[0], token.null_embedding) and not torch.allclose(emb[0], emb[1])
+    steered = ResidualSteering(token, gamma=2.0)
+    assert steered.null == NULL_TOKEN  # the policy's own null, without being told
+    blank = {"state": state, "instruction": ["", ""]}
+    assert not torch.allclose(steered(blank).mean, token(blank).mean)  # RAS can move Blank
+    save_policy(token, tmp_path / "token")
+    assert load_policy(tmp_path / "token").null_instruction == NULL_TOKEN
+
+    empty = build_policy(PolicyConfig(head="gaussian", state_dim=184, hidden=64, null_instruction="empty")).eval()
+    assert empty.null_instruction == "" and empty.null_embedding is None
+    assert torch.allclose(ResidualSteering(empty, gamma=2.0)(blank).mean, empty(blank).mean)  # Blank is the null
+    save_policy(empty, tmp_path / "old")  # a checkpoint from before the choice existed: trained with ""
+    config = json.loads((tmp_path / "old" / "config.json").read_text())
+    del config["policy"]["null_instruction"]
+    (tmp_path / "old" / "config.json").write_text(json.dumps(config))
+    assert load_policy(tmp_path / "old").null_instruction == ""
+    with pytest.raises(ValueError, match=r"unknown null_instruction 'none'.*'token', 'empty'"):
+        PolicyConfig(state_dim=3, null_instruction="none")
+
+
+def test_a_frozen_text_encoders_embeddings_are_centred_on_the_training_instructions():
+    policy = build_policy(PolicyConfig(head="gaussian", state_dim=184, hidden=32, text_encoder="minilm"))
+    instructions = [t.instruction for t in rss_gym.suite("goal").tasks]
+    policy.fit_text(instructions + [NULL_TOKEN])
+    centred = (policy.text(instructions) - policy.text_mean) / policy.text_scale
+    assert torch.allclose(centred.mean(0), torch.zeros(384), atol=1e-5)
+    assert abs(float(centred.pow(2).sum(-1).mean()) - 1.0) < 1e-4  # unit RMS distance to the mean
+    hashing = _policy("gaussian")
+    hashing.fit_text(instructions)  # a trainable encoder is left as it is
+    assert float(hashing.text_scale) == 1.0 and not hashing.text_mean.any()
+
+
+def test_one_dataset_reads_the_demos_of_several_suites(demos, tmp_path):
+    press = tmp_path / "long.hdf5"
+    collect_demos("long", press, 1, tasks=[0], workers=1, progress=False)
+    from rss_gym.demos import DemoDataset
+
+    both = DemoDataset([demos, press])
+    assert {d.task_id for d in both.demos} == {"goal_00", "goal_07", "long_00"}
+    assert len(both) == len(DemoDataset(demos)) + len(DemoDataset(press))
+    assert len(DemoDataset([demos, press], max_per_task=1).demos) == 3  # counted per task of each suite

@@ -209,7 +209,7 @@ def test_flow_policy_is_guided_at_every_denoising_step():
     steered = ResidualSteering(policy, gamma=2.0)
     with torch.no_grad():
         out = steered(o, noise=noise)
-        x, null_obs = noise.clone(), {**o, "instruction": [""] * 3}
+        x, null_obs = noise.clone(), {**o, "instruction": [policy.null_instruction] * 3}
         for i in range(5):
             t = torch.full((3,), i / 5)
             v = lin(policy.velocity(x, t, o), policy.velocity(x, t, null_obs), 2.0)

@@ -60,12 +60,23 @@ def test_instruction_space_holds_perturbation_characters():
     assert " " in INSTRUCTION_CHARSET and "<" in INSTRUCTION_CHARSET
 
 
-@pytest.mark.parametrize("suite", ["spatial", "object", "goal", "long"])
-def test_state_has_a_fixed_size_per_suite(suite):
-    env = gym.make(rss_gym.suite(suite).env_id)
-    sizes = {env.reset(options={"task": t})[0]["state"].shape for t in range(10)}
-    assert len(sizes) == 1
-    env.close()
+def test_every_suite_shares_one_state_layout_and_absent_objects_read_zero():
+    layouts, sizes = [], set()
+    for suite in rss_gym.suites():
+        env = gym.make(rss_gym.suite(suite).env_id)
+        for t in range(10):
+            obs, _ = env.reset(options={"task": t, "init_state": 0})
+            sizes.add(obs["state"].shape)
+            base = env.unwrapped
+            for name in ("red_can", "red_cube", "black_cube_a", "plate"):
+                pose = obs["state"][base.state_layout[f"{name}_pose"]]
+                on_table = name in base.layout.xy
+                assert on_table == bool(np.any(pose != 0)), (suite, t, name)
+                if on_table:
+                    assert np.allclose(pose[:3], base.pos(name), atol=1e-5)
+        layouts.append(env.unwrapped.state_layout)
+        env.close()
+    assert len(sizes) == 1 and all(lay == layouts[0] for lay in layouts)  # one policy can read them all
 
 
 def test_task_selection_by_index_instruction_and_sampling():

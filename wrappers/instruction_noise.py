@@ -19,8 +19,9 @@ class InstructionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
     as ``"r1+mask:p=0.2"``; ``params`` go to a single perturbation. ``per`` is ``"episode"`` or
     ``"step"`` (default: what the perturbation declares). The output stays inside the
     observation space's charset and max length. ``info`` gets ``"instruction_original"`` and
-    ``"perturbation"``. The task's intent and the scene's distractors, when the env reports them
-    in ``info``, inform the rewrites. An out-of-distribution entry (``"heldout"``) makes the env
+    ``"perturbation"``. The task's intent, the scene's distractors and the other tasks'
+    instructions (``alternatives``, for ``swap``), when the env reports them in ``info`` at reset,
+    inform the rewrites. An out-of-distribution entry (``"heldout"``) makes the env
     sample its held-out tasks.
 
     >>> import gymnasium as gym, rss_gym
@@ -86,7 +87,11 @@ class InstructionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
         if self.task_split:
             options = {"split": self.task_split, **(options or {})}
         obs, info = self.env.reset(seed=seed, options=options)
-        self._context = {"intent": info.get("intent"), "distractors": tuple(info.get("distractors", ()))}
+        self._context = {
+            "intent": info.get("intent"),
+            "distractors": tuple(info.get("distractors", ())),
+            "alternatives": tuple(info.get("alternatives", ())),
+        }
         return self._apply(obs, info, new_episode=True)
 
     def step(self, action):

@@ -34,9 +34,10 @@ class ResidualSteering:
     """Steers any language-conditioned torch policy, with the same call signature as the policy.
 
     The instruction is found as the keyword ``instruction_key`` or as that key of a dict passed
-    as any argument. ``null`` is the null instruction: a string (default ``""``), a tensor (token
-    ids or an embedding, broadcast over the batch) or a callable mapping the instruction batch to
-    its null. Cond and null run as ONE forward of batch 2B (every tensor argument with batch B is
+    as any argument. ``null`` is the null instruction: a string, a tensor (token ids or an
+    embedding, broadcast over the batch) or a callable mapping the instruction batch to its null;
+    by default the policy's ``null_instruction`` when it has one (rss-gym's BC policies do), else
+    ``""``. Cond and null run as ONE forward of batch 2B (every tensor argument with batch B is
     doubled); when the policy cannot take that, it falls back to two calls.
 
     Knobs, after diffusers' guiders: ``formulation`` ``"null"`` (null + gamma*delta) or ``"cond"``
@@ -70,7 +71,7 @@ class ResidualSteering:
         gamma: float | torch.Tensor = 1.5,
         *,
         instruction_key: str = "instruction",
-        null: str | torch.Tensor | Callable[[Any], Any] = "",
+        null: str | torch.Tensor | Callable[[Any], Any] | None = None,
         formulation: str = "null",
         rescale: float = 0.0,
         start: float = 0.0,
@@ -90,6 +91,8 @@ class ResidualSteering:
             raise ValueError(f"need 0 <= start <= stop <= 1, got start={start}, stop={stop}")
         if not 0.0 <= rescale <= 1.0:
             raise ValueError(f"rescale must be in [0, 1], got {rescale}")
+        if null is None:  # the policy's own null (our BC policies record theirs), else the empty string
+            null = getattr(policy, "null_instruction", "")
         self.policy, self.instruction_key, self.null = policy, instruction_key, null
         self.gamma = gamma if isinstance(gamma, torch.Tensor) else float(gamma)
         self.formulation, self.rescale, self.log_std = formulation, rescale, log_std

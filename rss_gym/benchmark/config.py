@@ -21,6 +21,7 @@ PERTURBATION_LABELS = {
     "M6": "mask:p=0.6",
     "M8": "mask:p=0.8",
     "Simple": "simple",
+    "Swap": "swap",
     "R0": "r0",
     "R1": "r1",
     "R2": "r2",
@@ -82,7 +83,7 @@ def load_config(path: str | Path | None = None, preset: str = "quick", **overrid
 
 
 def validate(config: dict[str, Any]) -> None:
-    from rss_gym.policies.base import HEADS, TEXT_ENCODERS
+    from rss_gym.policies.base import HEADS, NULLS, TEXT_ENCODERS
     from rss_gym.tasks import suite, tasks
 
     for name in config["suites"]:
@@ -92,6 +93,10 @@ def validate(config: dict[str, Any]) -> None:
     if config["policy"]["text_encoder"] not in TEXT_ENCODERS:
         raise ValueError(
             f"unknown policy.text_encoder {config['policy']['text_encoder']!r}; valid: {list(TEXT_ENCODERS)}"
+        )
+    if config["policy"]["null_instruction"] not in NULLS:
+        raise ValueError(
+            f"unknown policy.null_instruction {config['policy']['null_instruction']!r}; valid: {list(NULLS)}"
         )
     if config["eval"]["gamma"] <= 1.0:
         raise ValueError(f"eval.gamma must be > 1 (1 is no steering), got {config['eval']['gamma']}")

@@ -1,23 +1,28 @@
-# The paper's protocol: 50 demonstrations and 50 evaluation episodes per task. Hours on a laptop;
-# use `--backend ray` to spread the episodes over a cluster. Keys not given come from quick.yaml.
+# The paper's protocol: 50 evaluation episodes per task (on policies trained on 200 demonstrations per
+# task, 30k steps), with the OOD and denoising-steps experiments. Hours on a laptop; use `--backend ray`
+# to spread the episodes over a cluster. Keys not given come from quick.yaml.
 preset: full
 demos:
-  episodes_per_task: 50
+  episodes_per_task: 200
 train:
-  steps: 6000
+  steps: 30000
   mcsi_k: 8
-  mcsi_batch_size: 256
+  mcsi_batch_size: 128
 eval:
   episodes_per_task: 50
 experiments:
   obfuscated:
     episodes_per_task: 50
-  ood:
-    adapt_demos: 10
+  ood:                     # Table 4: train without the held-out tasks, adapt on a few of their demos
+    suite: goal
+    adapt_steps: [10, 100, 1000]
+    adapt_demos: 10        # demonstrations per held-out task used for adaptation
     episodes_per_task: 50
   gamma:
     gammas: [1.0, 1.25, 1.5, 1.75, 2.0, 2.5, 3.0]
-  flow_steps:
+    episodes_per_task: 50
+  flow_steps:              # denoising-steps ablation of a flow-matching policy (steered at eval.gamma)
+    suite: goal
     steps: [1, 2, 5, 10, 15, 20]
 videos:
   count: 6

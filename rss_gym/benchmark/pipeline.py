@@ -22,7 +22,7 @@ import yaml
 
 from rss_gym.benchmark.config import PERTURBATION_LABELS
 from rss_gym.benchmark.execution import execute
-from rss_gym.benchmark.plan import PolicyJob, build_units, policy_jobs
+from rss_gym.benchmark.plan import PolicyJob, build_units, find_job, policy_jobs
 from rss_gym.benchmark.results import ResultsLog, read_rows
 
 PACKAGES = ("rss-gym", "torch", "mujoco", "gymnasium", "gymnasium-robotics", "numpy", "stable-baselines3", "ray")
@@ -90,8 +90,8 @@ def demos_for(suite: str, config: dict[str, Any], run_dir: Path, workers: int | 
     return path
 
 
-def train_policy(job: PolicyJob, demos: Path, policy_dir: Path, config: dict[str, Any], progress: bool) -> Path:
-    """Train (or adapt) one policy of the plan into ``policy_dir/<suite>/<name>``; skipped if it exists."""
+def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: dict[str, Any], progress: bool) -> Path:
+    """Train (or adapt) one policy of the plan on ``demos`` into ``policy_dir/<suite>/<name>``; skipped if it exists."""
     import torch
 
     from rss_gym.demos.dataset import DemoDataset
@@ -118,19 +118,27 @@ def train_policy(job: PolicyJob, demos: Path, policy_dir: Path, config: dict[str
                 horizon=horizon,
                 text_encoder=config["policy"]["text_encoder"],
                 hidden=int(config["policy"]["hidden"]),
+                null_instruction=config["policy"]["null_instruction"],
             )
         )
     cfg = TrainConfig(
         steps=job.steps,
         batch_size=int(t["mcsi_batch_size"] if mcsi else t["batch_size"]),
         mcsi_k=int(t["mcsi_k"]) if mcsi else 0,
+        lr=float(t["lr"]),
         cond_dropout=float(t["cond_dropout"]),
         warmup=min(200, max(1, job.steps // 10)),
         seed=int(config["seed"]),
     )
     start = time.perf_counter()
     policy, history = train_bc(policy, data, cfg, progress=progress)
-    meta = {"job": asdict(job), "train": asdict(cfg), "demos": str(demos), "seconds": time.perf_counter() - start}
+    meta = {
+        "job": asdict(job),
+        "train": asdict(cfg),
+        "demos": [str(d) for d in demos],
+        "seconds": time.perf_counter() - start,
+        "history": history,
+    }
     meta["final_loss"] = history[-1]["loss"]
     return save_policy(policy, out, meta)
 
@@ -153,14 +161,15 @@ def run_benchmark(
     timings = {}
     t0 = time.perf_counter()
     jobs = policy_jobs(config)
-    demos = {s: demos_for(s, config, run_dir, workers, progress) for s in dict.fromkeys(j.suite for j in jobs)}
+    suites = dict.fromkeys(s for j in jobs for s in j.trains_on)
+    demos = {s: demos_for(s, config, run_dir, workers, progress) for s in suites}
     timings["demos"] = time.perf_counter() - t0
     log(f"demos ready ({timings['demos']:.0f} s): " + ", ".join(str(p) for p in demos.values()))
 
     t0 = time.perf_counter()
     policy_dir = run_dir / "policies"
     for job in jobs:
-        train_policy(job, demos[job.suite], policy_dir, config, progress)
+        train_policy(job, [demos[s] for s in job.trains_on], policy_dir, config, progress)
     timings["train"] = time.perf_counter() - t0
     log(f"{len(jobs)} policies ready ({timings['train']:.0f} s) in {policy_dir}")
 
@@ -217,7 +226,10 @@ def write_videos(config: dict[str, Any], run_dir: Path, policy_dir: Path) -> lis
     if not v or not int(v["count"]):
         return []
     s = get_suite(v["suite"])
-    source = policy_dir / s.name / "base"
+    jobs = {(j.suite, j.name): j for j in policy_jobs(config)}
+    if not any(name == "base" for _, name in jobs):
+        return []
+    source = policy_dir / find_job(jobs, s.name, "base").suite / "base"
     if not source.exists():
         return []
     actor = load_actor(str(source))

@@ -18,10 +18,18 @@ from rss_gym.evaluation.rollouts import EpisodeSpec, episode_seed
 from rss_gym.tasks import suite as get_suite
 from rss_gym.tasks import tasks as get_tasks
 
+#: Where the policies trained on every suite together live (``policies/all/<name>``).
+SHARED = "all"
+
 
 @dataclass(frozen=True)
 class PolicyJob:
-    """A policy the benchmark trains (or adapts from ``init_from``) on a suite's demonstrations."""
+    """A policy the benchmark trains (or adapts from ``init_from``) on demonstrations.
+
+    ``suite`` is the folder it is saved in: a suite's name, or :data:`SHARED` for the policies
+    trained on the demonstrations of all of ``demo_suites`` together (the main tables' base and
+    MCSI policies, as the paper's are trained on the four LIBERO suites together).
+    """
 
     suite: str
     name: str
@@ -32,6 +40,11 @@ class PolicyJob:
     init_from: str | None = None
     max_per_task: int | None = None
     adapt_steps: int | None = None
+    demo_suites: tuple[str, ...] = ()  # the suites whose demonstrations it trains on (default: its own)
+
+    @property
+    def trains_on(self) -> tuple[str, ...]:
+        return self.demo_suites or (self.suite,)
 
 
 @dataclass(frozen=True)
@@ -106,13 +119,11 @@ def policy_jobs(config: dict[str, Any]) -> list[PolicyJob]:
     def add(job: PolicyJob) -> None:
         need.setdefault((job.suite, job.name), job)
 
-    for name in ("destructive", "obfuscated"):
-        for s in (ex.get(name) or {}).get("suites", []):
-            for training in ("plain", "mcsi"):
-                add(PolicyJob(get_suite(s).name, _name(training), head, training, steps))
-    if ex.get("gamma"):
-        for training in ex["gamma"]["trainings"]:
-            add(PolicyJob(get_suite(ex["gamma"]["suite"]).name, _name(training), head, training, steps))
+    shared = shared_suites(config)
+    trainings = ["plain", "mcsi"] if any(ex.get(n) for n in ("destructive", "obfuscated")) else []
+    trainings += [t for t in (ex.get("gamma") or {}).get("trainings", []) if t not in trainings]
+    for training in trainings:
+        add(PolicyJob(SHARED, _name(training), head, training, steps, demo_suites=shared))
     if ex.get("flow_steps"):
         add(PolicyJob(get_suite(ex["flow_steps"]["suite"]).name, "flow", "flow", "plain", steps))
     if ex.get("ood"):
@@ -129,6 +140,19 @@ def policy_jobs(config: dict[str, Any]) -> list[PolicyJob]:
     return list(need.values())
 
 
+def shared_suites(config: dict[str, Any]) -> tuple[str, ...]:
+    """The suites the shared policies train on: every suite the main tables and the gamma ablation use."""
+    ex = config["experiments"]
+    names = [s for n in ("destructive", "obfuscated") for s in (ex.get(n) or {}).get("suites", [])]
+    names += [ex["gamma"]["suite"]] if ex.get("gamma") else []
+    return tuple(dict.fromkeys(get_suite(s).name for s in names))
+
+
+def find_job(jobs: dict[tuple[str, str], PolicyJob], suite: str, policy: str) -> PolicyJob:
+    """The job of the policy named ``policy`` that a suite's episodes run: the suite's own, else the shared one."""
+    return jobs.get((suite, policy)) or jobs[(SHARED, policy)]
+
+
 def _name(training: str) -> str:
     return "base" if training == "plain" else "mcsi"
 
@@ -138,7 +162,7 @@ def build_units(config: dict[str, Any], policy_dir: str) -> list[Unit]:
     ex, seed, gamma = config["experiments"], int(config["seed"]), float(config["eval"]["gamma"])
     eps_default = int(config["eval"]["episodes_per_task"])
     destructive = (ex.get("destructive") or {}).get("perturbations") or [
-        "Origin", "Multi", "Blank", "Rand", "M2", "M4", "M6", "M8", "Simple"
+        "Origin", "Multi", "Blank", "Rand", "M2", "M4", "M6", "M8", "Simple", "Swap"
     ]  # fmt: skip
     wanted: dict[Episode, set[str]] = defaultdict(set)
 
@@ -168,7 +192,7 @@ def build_units(config: dict[str, Any], policy_dir: str) -> list[Unit]:
     if ex.get("gamma"):
         g = ex["gamma"]
         policies = [(_name(t), float(x)) for t in g["trainings"] for x in g["gammas"]]
-        add("gamma", g["suite"], destructive, policies, eps_default)
+        add("gamma", g["suite"], destructive, policies, int(g.get("episodes_per_task", eps_default)))
     if ex.get("flow_steps"):
         f = ex["flow_steps"]
         for n in f["steps"]:
@@ -190,13 +214,13 @@ def build_units(config: dict[str, Any], policy_dir: str) -> list[Unit]:
     for (suite, policy, g, fs), eps in sorted(
         groups.items(), key=lambda kv: (kv[0][0], kv[0][1], kv[0][2], kv[0][3] or 0)
     ):
-        job = jobs[(suite, policy)]
+        job = find_job(jobs, suite, policy)
         units += _chunked(
             f"{suite}/{policy}/gamma{g:g}" + (f"/steps{fs}" if fs else ""),
             eps,
             {ep.key: tuple(sorted(wanted[ep])) for ep in eps},
             batch,
-            source=f"ckpt:{policy_dir}/{suite}/{policy}",
+            source=f"ckpt:{policy_dir}/{job.suite}/{policy}",
             policy=policy,
             training=job.training,
             head=job.head,

@@ -28,11 +28,14 @@ FIGSIZE = (8, 4)
 DPI = 100
 
 
-def plot_all(rows: Sequence[dict], meta: dict, out_dir: str | Path) -> list[Path]:
-    """Draw every plot the rows have data for into ``out_dir``; returns the paths written."""
+def plot_all(
+    rows: Sequence[dict], meta: dict, out_dir: str | Path, histories: dict[str, list[dict]] | None = None
+) -> list[Path]:
+    """Draw every plot the rows (and the policies' training ``histories``) have data for into
+    ``out_dir``; returns the paths written."""
     out_dir = Path(out_dir)
     rows = list(rows)
-    paths = []
+    paths = _training_curves(histories or {}, out_dir)
     for experiment in ("destructive", "obfuscated"):
         paths += _perturbation_bars(rows, meta, experiment, out_dir)
     paths += _gamma_curves(rows, meta, out_dir)
@@ -56,6 +59,22 @@ def _save(figure, path: Path) -> Path:
     figure.tight_layout()
     figure.savefig(path)
     return path
+
+
+def _training_curves(histories: dict[str, list[dict]], out_dir: Path) -> list[Path]:
+    """Each trained policy's training loss against the optimizer step (the paper's base vs MCSI curves)."""
+    trained = {name: h for name, h in sorted(histories.items()) if len(h) > 1}
+    if not trained:
+        return []
+    figure, ax = _figure()
+    for name, history in trained.items():
+        ax.plot([r["step"] for r in history], [r["loss"] for r in history], label=name)
+    ax.set_xlabel("optimizer step")
+    ax.set_ylabel("training loss (per sample; MCSI: mean over the neighbourhood)")
+    ax.set_title("Training loss")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return [_save(figure, out_dir / "training_loss.png")]
 
 
 def _percent(tallies: Sequence[Tally]) -> tuple[list[float], list[list[float]]]:

@@ -1,31 +1,34 @@
 # The benchmark's configuration, with its documented defaults: the quick preset.
 #
 # `rss-gym benchmark` runs this preset unless told otherwise (about 15 minutes on 2 CPU cores);
-# `--full` starts from full.yaml instead (the paper's protocol: 50 episodes per task). A file
+# `--full` starts from full.yaml instead (the paper's protocol: 50 episodes per task, and the OOD
+# and denoising-steps experiments, which the quick preset leaves out to fit its time). A file
 # given with `--config` needs only the keys it changes; they are merged over the preset.
 preset: quick
 seed: 0                    # seeds demos, training, perturbations and episodes; recorded in run.json
 suites: [spatial, object, goal, long]
 
 demos:
-  episodes_per_task: 20    # successful expert demonstrations per task
+  episodes_per_task: 100   # successful expert demonstrations per task
   noise: 0.1               # expert action noise (the labels stay the expert's clean commands)
   cache: runs/demos        # demonstrations are reused across runs from here (null: keep them in the run)
 
-policy:
+policy:                    # base and MCSI are each ONE policy trained on all the suites together
   head: gaussian           # the main tables' policy: gaussian | tokens | flow
-  text_encoder: hashing    # hashing (trainable GRU) | minilm (frozen all-MiniLM-L6-v2)
+  text_encoder: minilm     # minilm (frozen all-MiniLM-L6-v2) | hashing (trainable GRU); docs/text_encoders.md
   hidden: 256
+  null_instruction: token  # the null of condition dropout and RAS: token (learned, not any text) | empty ("")
 
 train:
-  steps: 2000              # optimizer steps per policy
-  batch_size: 256          # samples per step (plain BC)
+  steps: 8000              # optimizer steps per policy
+  batch_size: 1024         # samples per step (plain BC); large batches learn far more per second here
+  lr: 3.0e-3               # peak learning rate (warmup, then cosine decay)
   mcsi_k: 4                # MCSI: paraphrases per sample (the grammar teacher's train partition)
-  mcsi_batch_size: 128     # MCSI: samples per step, each under its K paraphrases
+  mcsi_batch_size: 256     # MCSI: samples per step, each under its K paraphrases (the same rows per step)
   cond_dropout: 0.1        # instruction replaced by the null one, so the policy learns the null branch
 
 eval:
-  episodes_per_task: 1     # fixed initial states 0..n-1 of every task, per cell
+  episodes_per_task: 3     # fixed initial states 0..n-1 of every task, per cell (Table 1: 1,200 per method)
   gamma: 1.5               # the steering coefficient of +RAS and +RAS & MCSI
   batch: 10                # episodes run in lockstep per work unit (one policy call per step)
 
@@ -33,23 +36,18 @@ eval:
 experiments:
   destructive:             # Table 1 and its per-suite tables
     suites: [spatial, object, goal, long]
-    perturbations: [Origin, Multi, Blank, Rand, M2, M4, M6, M8, Simple]
+    perturbations: [Origin, Multi, Blank, Rand, M2, M4, M6, M8, Simple, Swap]
   obfuscated:              # Table 2
     suites: [goal]
     perturbations: [R0, R1, R2, R3, R4]
-    episodes_per_task: 2
-  ood:                     # Table 4: train without the held-out tasks, adapt on a few of their demos
-    suite: goal
-    adapt_steps: [10, 100, 1000]
-    adapt_demos: 5         # demonstrations per held-out task used for adaptation
-    episodes_per_task: 5
+    episodes_per_task: 5   # 250 per method
+  ood: null                # Table 4: in full.yaml (it trains 8 more policies)
   gamma:                   # steering-coefficient ablation, under the destructive perturbations
     suite: goal
     gammas: [1.0, 1.25, 1.5, 2.0, 3.0]
     trainings: [plain, mcsi]
-  flow_steps:              # denoising-steps ablation of a flow-matching policy (steered at eval.gamma)
-    suite: goal
-    steps: [5, 10, 15]
+    episodes_per_task: 1
+  flow_steps: null         # the flow head's denoising-steps ablation: in full.yaml (one more policy)
 
 videos:
   count: 2                 # rollouts recorded, base and steered side by side (0: none): first the

@@ -441,6 +441,7 @@ def _header(rows: list[dict], meta: dict, plots: Sequence[str | Path], videos: S
         f"- Preset: {meta.get('preset', 'not recorded')}",
         f"- Seed: {meta.get('seed', 'not recorded')}",
         f"- Main steering coefficient: γ = {format_gamma(main_gamma(rows, meta))}",
+        f"- Null instruction: {_null_text(meta)}",
         f"- Episodes: {episodes}",
         f"- Total wall time, summed over episodes: {wall:.1f} s ({datetime.timedelta(seconds=round(wall))})",
         f"- Versions: {version_text}",
@@ -450,6 +451,18 @@ def _header(rows: list[dict], meta: dict, plots: Sequence[str | Path], videos: S
         READING_NOTE,
         "",
     ]
+
+
+NULL_CONVENTIONS = {
+    "token": "a dedicated learned token that no text reaches; Blank sends the empty text, which is not the "
+    "null (as the paper's released code sends ' ' against a null of ''), so +RAS can move Blank",
+    "empty": "the empty string; Blank sends it too, so +RAS under Blank is the base policy by construction",
+}
+
+
+def _null_text(meta: dict) -> str:
+    null = ((meta.get("config") or {}).get("policy") or {}).get("null_instruction")
+    return f"{null}: {NULL_CONVENTIONS[null]}" if null in NULL_CONVENTIONS else "not recorded"
 
 
 def _errors_section(rows: list[dict]) -> list[str]:
@@ -487,7 +500,12 @@ def write_report(run_dir: str | Path) -> Path:
     rows = read_rows(run_dir / "results.jsonl")
     meta_path = run_dir / "run.json"
     meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
-    plots = [p.relative_to(run_dir) for p in plot_all(rows, meta, run_dir / "plots")]
+    histories = {}
+    for config in sorted((run_dir / "policies").glob("*/*/config.json")):
+        history = json.loads(config.read_text()).get("history")
+        if history:
+            histories[f"{config.parent.parent.name}/{config.parent.name}"] = history
+    plots = [p.relative_to(run_dir) for p in plot_all(rows, meta, run_dir / "plots", histories)]
     videos = sorted(p.relative_to(run_dir) for p in (run_dir / "videos").glob("*.mp4"))
     path = run_dir / "report.md"
     path.write_text(render_report(rows, meta, plots, videos), encoding="utf-8")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +11,7 @@ from rss_gym.demos.hdf5 import read_demos
 
 
 class DemoDataset:
-    """Every step of every demo in ``path`` as a sample ready for torch.
+    """Every step of every demo in ``path`` (a file, or several: e.g. one per suite) as a sample.
 
     A sample is ``{"state": float32 tensor, ["image": uint8 tensor HxWx3], "actions": (H, 4)
     float32 tensor of the next ``action_horizon`` actions (the last one repeated past the end),
@@ -20,7 +21,7 @@ class DemoDataset:
 
     def __init__(
         self,
-        path: str | Path,
+        path: str | Path | Sequence[str | Path],
         split: str | None = None,
         obs_keys: tuple[str, ...] = ("state",),
         action_horizon: int = 1,
@@ -29,13 +30,16 @@ class DemoDataset:
     ):
         if action_horizon < 1:
             raise ValueError(f"action_horizon must be >= 1, got {action_horizon}")
-        self.demos = [d for d in read_demos(path, split, obs_keys) if tasks is None or d.task_index in tasks]
+        paths = [path] if isinstance(path, (str, Path)) else list(path)
+        self.demos = [
+            d for p in paths for d in read_demos(p, split, obs_keys) if tasks is None or d.task_index in tasks
+        ]
         if max_per_task is not None:  # the first demos of each task, e.g. for few-shot adaptation
-            counts: dict[int, int] = {}
+            counts: dict[str, int] = {}
             kept = []
             for d in self.demos:
-                counts[d.task_index] = counts.get(d.task_index, 0) + 1
-                if counts[d.task_index] <= max_per_task:
+                counts[d.task_id] = counts.get(d.task_id, 0) + 1
+                if counts[d.task_id] <= max_per_task:
                     kept.append(d)
             self.demos = kept
         if not self.demos:

@@ -1,4 +1,4 @@
-"""Destructive overwriting, as the paper: origin, blank, simple, multi, rand, mask."""
+"""Destructive overwriting, as the paper: origin, blank, simple, multi, rand, mask; and swap."""
 
 from __future__ import annotations
 
@@ -57,3 +57,15 @@ def mask(text: str, rng: np.random.Generator, context: Context, p: float = 0.4, 
     words = text.split()
     hits = rng.random(len(words)) < p
     return " ".join(token if h else w for w, h in zip(words, hits, strict=True))
+
+
+@register("swap", category="destructive", preserves_meaning=False)
+def swap(text: str, rng: np.random.Generator, context: Context) -> str:
+    """Another task's instruction (of the same suite): a policy that reads it does the other task."""
+    options = [a for a in context.alternatives if a != text]
+    if not options:
+        raise ValueError(
+            "swap needs the instructions of the other tasks (alternatives=...; the Tabletop envs report "
+            "them in info['alternatives']), and got none that differs from the instruction"
+        )
+    return options[int(rng.integers(len(options)))]

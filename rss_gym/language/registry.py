@@ -22,7 +22,8 @@ class Perturbation:
     """A named instruction perturbation and what it is.
 
     ``fn(text, rng, context, **params) -> str``; ``context`` holds what is known beyond the text
-    (the task's ``intent``, ``distractors`` in the scene). ``draw`` says whether an env wrapper
+    (the task's ``intent``, ``distractors`` in the scene, the ``alternatives``: the instructions
+    of the suite's other tasks). ``draw`` says whether an env wrapper
     draws it once per episode or anew each step. ``task_split``, for the out-of-distribution
     entries, is the task split the env must sample from.
     """
@@ -41,6 +42,7 @@ class Perturbation:
 class Context:
     intent: Intent | None = None
     distractors: tuple[str, ...] = ()
+    alternatives: tuple[str, ...] = ()
 
 
 PERTURBATIONS: dict[str, Perturbation] = {}
@@ -144,6 +146,7 @@ def perturb(
     seed: int | np.random.Generator | None,
     intent: Intent | None = None,
     distractors: tuple[str, ...] | list[str] = (),
+    alternatives: tuple[str, ...] | list[str] = (),
     charset: str = INSTRUCTION_CHARSET,
     max_length: int = INSTRUCTION_MAX_LENGTH,
     **params: Any,
@@ -151,14 +154,15 @@ def perturb(
     """Apply perturbation ``name`` (or a composition such as ``"r1+mask:p=0.2"``) to ``text``.
 
     ``seed`` makes it reproducible; ``intent`` (the task's, when known) and ``distractors``
-    (other objects in the scene) inform the rewrites. The result stays within ``charset`` and
+    (other objects in the scene) inform the rewrites; ``alternatives`` (the other tasks'
+    instructions) are what ``swap`` draws from. The result stays within ``charset`` and
     ``max_length``.
 
     >>> perturb("mask", "put the bowl on the plate", p=0.4, seed=0)
     'put <MASK> <MASK> <MASK> the plate'
     """
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    context = Context(intent, tuple(distractors))
+    context = Context(intent, tuple(distractors), tuple(alternatives))
     out = str(text)
     for entry, p in resolve(name, params):
         out = entry.fn(out, rng, context, **p)

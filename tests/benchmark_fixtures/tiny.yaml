@@ -2,14 +2,14 @@
 seed: 0
 suites: [goal]
 demos: {episodes_per_task: 2, cache: null}
-train: {steps: 30, mcsi_k: 2, mcsi_batch_size: 32, batch_size: 64}
+train: {steps: 30, mcsi_k: 2, mcsi_batch_size: 32, batch_size: 64, lr: 1.0e-3}
 policy: {hidden: 64}
 eval: {episodes_per_task: 1, batch: 10}
 experiments:
   destructive: {suites: [goal], perturbations: [Origin, M4]}
   obfuscated: {suites: [goal], perturbations: [R1], episodes_per_task: 1}
-  ood: {adapt_steps: [10], adapt_demos: 1, episodes_per_task: 1}
+  ood: {suite: goal, adapt_steps: [10], adapt_demos: 1, episodes_per_task: 1}
   gamma: {gammas: [1.0, 2.0], trainings: [plain]}
-  flow_steps: {steps: [2]}
+  flow_steps: {suite: goal, steps: [2]}
 videos: {count: 1, size: 96}
 workers: 2

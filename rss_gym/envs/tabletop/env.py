@@ -17,6 +17,7 @@ from rss_gym.envs.tabletop.scene import TABLE_TOP, catalogue, object_spec, scene
 from rss_gym.instruction_space import instruction_space
 from rss_gym.tasks import Task, find_task
 from rss_gym.tasks import suite as get_suite
+from rss_gym.tasks import suites as all_suites
 from rss_gym.tasks.catalog import ROLE_OBJECTS
 
 OBS_MODES = ("state", "pixels", "state+pixels")
@@ -29,6 +30,11 @@ MAX_DELTA = 0.05  # metres of end-effector motion per unit of action, as Fetch
 DOWN_QUAT = np.array([1.0, 0.0, 1.0, 0.0]) / np.sqrt(2.0)  # gripper pointing down
 _ROBOT_INIT_QPOS = {"robot0:slide0": 0.405, "robot0:slide1": 0.48, "robot0:slide2": 0.0}
 _GRIPPER_HOME_OFFSET = np.array([-0.498, 0.005, -0.431 + 0.2])
+# The state vector's objects, buttons and zones: the whole catalogue and every suite's zones, so
+# that all suites share one observation layout.
+STATE_OBJECTS = tuple(catalogue()["objects"])
+STATE_BUTTONS = tuple(n for n in STATE_OBJECTS if object_spec(n).kind == "button")
+STATE_ZONES = tuple(sorted({z for name in all_suites() for z in get_suite(name).zones}))
 
 
 class TabletopEnv(gym.Env):
@@ -194,12 +200,15 @@ class TabletopEnv(gym.Env):
     # ---- observation ----------------------------------------------------------------------
 
     def _state_layout(self) -> dict[str, slice]:
+        """One layout for every suite: each catalogue object and each zone of the family has its
+        place, so that one policy can read every suite (as the paper's policies, trained on the
+        four LIBERO suites together). An object or zone absent from the episode reads as zeros."""
         sizes = {"grip_pos": 3, "grip_quat": 4, "grip_vel": 3, "finger_width": 1}
-        sizes.update({f"{n}_pose": 7 for n in self.object_names})
-        sizes.update({f"{n}_on": 1 for n in self._cap_body})
-        sizes.update({f"{z}_pos": 3 for z in self.zone_names})
+        sizes.update({f"{n}_pose": 7 for n in STATE_OBJECTS})
+        sizes.update({f"{n}_on": 1 for n in STATE_BUTTONS})
+        sizes.update({f"{z}_pos": 3 for z in STATE_ZONES})
         # Where each object and zone is relative to the gripper: what a policy has to aim by.
-        sizes.update({f"{n}_rel": 3 for n in [*self.object_names, *self.zone_names]})
+        sizes.update({f"{n}_rel": 3 for n in [*STATE_OBJECTS, *STATE_ZONES]})
         out, i = {}, 0
         for key, size in sizes.items():
             out[key] = slice(i, i + size)
@@ -210,14 +219,22 @@ class TabletopEnv(gym.Env):
         d = self.data
         grip = d.site_xpos[self._grip_site]
         vel = (grip - self._prev_grip) / (N_SUBSTEPS * self.model.opt.timestep)
-        parts = [grip, d.xquat[self._gripper_body], vel, [self.finger_width()]]
-        ids = self._obj_body_ids
-        parts.append(np.concatenate([d.xpos[ids], d.xquat[ids]], axis=1).ravel())
-        parts.append([float(self._buttons_on.get(n, False)) for n in self._cap_body])
-        zones = np.array([[*self.zone_xy(z), TABLE_TOP] for z in self.zone_names]).reshape(-1, 3)
-        parts.append(zones)
-        parts.append(d.xpos[ids] - grip)
-        parts.append(zones - grip)
+        on_table = self.layout.xy if self.layout else {}
+        pose = np.zeros((len(STATE_OBJECTS), 7))
+        rel = np.zeros((len(STATE_OBJECTS), 3))
+        for i, n in enumerate(STATE_OBJECTS):
+            if n in on_table:
+                body = self._body[n]
+                pose[i] = [*d.xpos[body], *d.xquat[body]]
+                rel[i] = d.xpos[body] - grip
+        buttons = [float(self._buttons_on.get(n, False)) for n in STATE_BUTTONS]
+        zones = np.zeros((len(STATE_ZONES), 3))
+        zone_rel = np.zeros((len(STATE_ZONES), 3))
+        for i, z in enumerate(STATE_ZONES):
+            if z in self.suite.zones:
+                zones[i] = [*self.zone_xy(z), TABLE_TOP]
+                zone_rel[i] = zones[i] - grip
+        parts = [grip, d.xquat[self._gripper_body], vel, [self.finger_width()], pose, buttons, zones, rel, zone_rel]
         return np.concatenate([np.asarray(p, dtype=np.float64).ravel() for p in parts]).astype(np.float32)
 
     def _image(self) -> np.ndarray:
@@ -275,6 +292,7 @@ class TabletopEnv(gym.Env):
         self._prev_grip = self.grip_pos().copy()
         info = self._info(False)
         info["distractors"] = self.distractors()
+        info["alternatives"] = tuple(t.instruction for t in self.suite.tasks if t.index != self.task.index)
         return self._obs(), info
 
     def _place(self, layout: Layout) -> None:

@@ -1,0 +1,104 @@
+"""Training speed: ``train_bc`` against a bare MLP loop on the same demonstrations and batch size.
+
+    python benchmarks/train_speed.py [--steps 500] [--rounds 3] [--text-encoders minilm,hashing]
+
+The bare loop is the least a BC step can cost here: a plain 3x256 MLP on the state and a one-hot
+of the task, squared error, Adam, the batch gathered from tensors. ``train_bc`` adds the text
+encoder, FiLM, the Gaussian head's scale, condition dropout, EMA, gradient clipping and the
+schedule; with ``--mcsi-k`` it also times an MCSI step (``--mcsi-batch`` samples x K paraphrases).
+Rounds are interleaved and the table reports medians of steps/s and of the per-round ratio.
+Demonstrations of the Goal suite are collected into ``runs/demos/`` if missing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import time
+from pathlib import Path
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, train_bc  # noqa: E402
+
+from rss_gym.demos import DemoDataset, collect_demos  # noqa: E402
+
+
+def bare_loop(data: DemoDataset, steps: int, batch: int) -> float:
+    """Seconds for ``steps`` steps of the bare loop."""
+    x = torch.as_tensor(np.concatenate([d.obs["state"] for d in data.demos])).float()
+    y = torch.as_tensor(np.concatenate([d.actions for d in data.demos]))
+    tasks = sorted({d.task_id for d in data.demos})
+    t = torch.as_tensor(np.concatenate([[tasks.index(d.task_id)] * len(d.actions) for d in data.demos]))
+    onehot = torch.nn.functional.one_hot(t, len(tasks)).float()
+    inputs = torch.cat([(x - x.mean(0)) / x.std(0).clamp(min=1e-3), onehot], dim=1)
+    net = torch.nn.Sequential(
+        torch.nn.Linear(inputs.shape[1], 256),
+        torch.nn.ReLU(),
+        torch.nn.Linear(256, 256),
+        torch.nn.ReLU(),
+        torch.nn.Linear(256, 256),
+        torch.nn.ReLU(),
+        torch.nn.Linear(256, y.shape[1]),
+    )
+    opt = torch.optim.Adam(net.parameters(), lr=1e-3)
+    gen = torch.Generator().manual_seed(0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        b = torch.randint(len(inputs), (batch,), generator=gen)
+        loss = ((net(inputs[b]) - y[b]) ** 2).mean()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+    return time.perf_counter() - start
+
+
+def library(data: DemoDataset, steps: int, batch: int, text_encoder: str, mcsi_k: int = 0) -> float:
+    """Seconds for ``steps`` steps of ``train_bc`` (its setup included: a few tens of ms)."""
+    state_dim = data.demos[0].obs["state"].shape[1]
+    policy = build_policy(PolicyConfig(head="gaussian", state_dim=state_dim, text_encoder=text_encoder))
+    policy.text(sorted({d.instruction for d in data.demos}))  # a frozen encoder's cache, as in any real run
+    start = time.perf_counter()
+    train_bc(policy, data, TrainConfig(steps=steps, batch_size=batch, mcsi_k=mcsi_k, warmup=10), progress=False)
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=500)
+    parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument("--batch", type=int, default=256)
+    parser.add_argument("--text-encoders", default="minilm,hashing")
+    parser.add_argument("--mcsi-k", type=int, default=4)
+    parser.add_argument("--mcsi-batch", type=int, default=128)
+    parser.add_argument("--demos", default="runs/demos/goal_20demos_noise0.1_seed0.hdf5")
+    args = parser.parse_args()
+    torch.set_num_threads(max(1, os.cpu_count() or 1))
+    if not Path(args.demos).exists():
+        collect_demos("goal", args.demos, 20, noise=0.1, seed=0, progress=False)
+    data = DemoDataset(args.demos)
+    runs = {"bare MLP loop (state + task one-hot)": lambda: bare_loop(data, args.steps, args.batch)}
+    for enc in args.text_encoders.split(","):
+        runs[f"train_bc, {enc}"] = lambda e=enc: library(data, args.steps, args.batch, e)
+        if args.mcsi_k:
+            runs[f"train_bc, {enc}, MCSI K={args.mcsi_k} x {args.mcsi_batch}"] = lambda e=enc: library(
+                data, args.steps, args.mcsi_batch, e, args.mcsi_k
+            )
+    seconds: dict[str, list[float]] = {k: [] for k in runs}
+    for _ in range(args.rounds):
+        for name, fn in runs.items():
+            seconds[name].append(fn())
+    bare = seconds[next(iter(runs))]
+    print(f"{len(data)} samples, batch {args.batch}, {args.steps} steps, {torch.get_num_threads()} threads")
+    print("| loop | steps/s | bare / this (median of rounds) |")
+    print("|---|---:|---:|")
+    for name, secs in seconds.items():
+        ratio = statistics.median(s / b for s, b in zip(secs, bare, strict=True))
+        print(f"| {name} | {args.steps / statistics.median(secs):.0f} | {ratio:.2f}x |")
+
+
+if __name__ == "__main__":
+    main()
