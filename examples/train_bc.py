@@ -1,11 +1,14 @@
 """Behaviour cloning (optionally with MCSI) on Tabletop demonstrations, then evaluation with and
 without ResidualSteering. A single readable file, CleanRL-style: the arguments are the dataclass.
 
-    python examples/train_bc.py --suite goal --head flow --mcsi-k 8 --steps 3000
+    python examples/train_bc.py --suite all --steps 8000            # one policy for the four suites
+    python examples/train_bc.py --suite goal --head flow --mcsi-k 4 --batch-size 256
     python examples/train_bc.py --suite goal --obs-mode pixels --image-size 64   # through the CNN
 
-It collects the demonstrations if the file is missing, trains, saves the checkpoint
-(safetensors + JSON) and TensorBoard logs under runs/, and prints success rates.
+``--suite`` is a suite, a comma-separated list or ``all``: one policy is trained on the
+demonstrations of all of them (the Tabletop suites share one state layout) and evaluated on
+each. It collects the demonstrations if the files are missing, trains, saves the checkpoint
+(safetensors + JSON) and TensorBoard logs under runs/, and prints success rates per suite.
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, save_polic
 from rss_gym.wrappers import ResidualSteering  # noqa: E402
 
 import rss_gym  # noqa: E402
-from rss_gym.demos import collect_demos, env_args  # noqa: E402
+from rss_gym.demos import DemoDataset, collect_demos, env_args  # noqa: E402
 from rss_gym.evaluation import evaluate  # noqa: E402
 
 OBS_MODES = ("state", "pixels", "state+pixels")
@@ -33,30 +36,46 @@ OBS_MODES = ("state", "pixels", "state+pixels")
 
 @dataclass
 class Args:
-    suite: str = "goal"
+    suite: str = "goal"  # a suite, a comma-separated list, or "all"
     head: str = "gaussian"  # gaussian | flow | tokens
-    text_encoder: str = "hashing"  # hashing (trainable) | minilm (frozen)
-    demos: str = ""  # default: runs/demos/<suite>_<n>.hdf5
-    episodes_per_task: int = 50
+    text_encoder: str = "minilm"  # minilm (frozen) | hashing (trainable)
+    null_instruction: str = "token"  # token (learned null, not any text) | empty ("" is the null)
+    pointer: bool = True  # attention from the instruction over the state's objects (state obs only)
+    demos: str = ""  # default: runs/demos/<suite>_<n>.hdf5 per suite
+    episodes_per_task: int = 100
+    noise: float = 0.1  # the expert's action noise while collecting
     obs_mode: str = "state"  # state | pixels | state+pixels (the policy reads what the demos hold)
     image_size: int = 64  # pixels: square camera images of this size
-    steps: int = 2000
-    batch_size: int = 256
+    steps: int = 8000
+    batch_size: int = 1024
+    lr: float = 3e-3
     mcsi_k: int = 0  # K > 0: MCSI with K paraphrases per sample
     cond_dropout: float = 0.1
     horizon: int = 0  # 0: 8 for the flow head, 1 otherwise
     gamma: float = 1.5  # steering coefficient for the steered evaluation
-    eval_episodes: int = 10  # per task
+    eval_episodes: int = 5  # per task
     perturbation: str = "origin"
     seed: int = 0
     out: str = ""  # default: runs/bc/<suite>_<head>[_mcsi<k>]
 
 
+def _flag(text: str) -> bool:
+    if text.lower() not in ("true", "false", "1", "0", "yes", "no"):
+        raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
+    return text.lower() in ("true", "1", "yes")
+
+
 def parse() -> Args:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     for f in fields(Args):
-        parser.add_argument("--" + f.name.replace("_", "-"), type=type(f.default), default=f.default)
+        kind = _flag if isinstance(f.default, bool) else type(f.default)
+        parser.add_argument("--" + f.name.replace("_", "-"), type=kind, default=f.default)
     return Args(**vars(parser.parse_args()))
+
+
+def suites_of(text: str) -> list[str]:
+    names = rss_gym.suites() if text == "all" else [n.strip() for n in text.split(",") if n.strip()]
+    return [rss_gym.suite(n).name for n in names]  # an unknown name raises, naming the valid ones
 
 
 def main(args: Args) -> dict:
@@ -66,27 +85,42 @@ def main(args: Args) -> dict:
         raise SystemExit(f"unknown --obs-mode {args.obs_mode!r}; valid: {list(OBS_MODES)}")
     pixels = "pixels" in args.obs_mode
     tag = f"_{args.obs_mode.replace('+', '_')}{args.image_size}" if pixels else ""
-    demos = Path(args.demos or f"runs/demos/{args.suite}_{args.episodes_per_task}{tag}.hdf5")
-    if not demos.exists():
-        collect_demos(
-            args.suite,
-            demos,
-            args.episodes_per_task,
-            seed=args.seed,
-            obs_mode=args.obs_mode,
-            image_size=args.image_size,
-        )
-    recorded = env_args(demos)
-    assert recorded["suite"] == rss_gym.suite(args.suite).name
-    if recorded.get("obs_mode", "state") != args.obs_mode or (pixels and recorded["image_size"] != args.image_size):
-        raise SystemExit(
-            f"{demos} holds obs_mode={recorded.get('obs_mode')!r}, image_size={recorded.get('image_size')}; "
-            f"asked for {args.obs_mode!r}, {args.image_size}: pass matching --obs-mode / --image-size or another --demos"
-        )
+    suites = suites_of(args.suite)
+    if args.demos and len(suites) > 1:
+        raise SystemExit("--demos names one file: give it with a single --suite")
+    paths = []
+    for suite in suites:
+        noise = f"_noise{args.noise:g}" if args.noise != 0.1 else ""
+        demos = Path(args.demos or f"runs/demos/{suite}_{args.episodes_per_task}{tag}{noise}.hdf5")
+        if not demos.exists():
+            collect_demos(
+                suite,
+                demos,
+                args.episodes_per_task,
+                noise=args.noise,
+                seed=args.seed,
+                obs_mode=args.obs_mode,
+                image_size=args.image_size,
+            )
+        recorded = env_args(demos)
+        if recorded["suite"] != suite:
+            raise SystemExit(f"{demos} holds demonstrations of {recorded['suite']!r}, not of {suite!r}")
+        if recorded.get("obs_mode", "state") != args.obs_mode or (pixels and recorded["image_size"] != args.image_size):
+            raise SystemExit(
+                f"{demos} holds obs_mode={recorded.get('obs_mode')!r}, image_size={recorded.get('image_size')}; "
+                f"asked for {args.obs_mode!r}, {args.image_size}: pass matching --obs-mode / --image-size or another --demos"
+            )
+        paths.append(demos)
+    import gymnasium as gym
     import h5py
 
-    with h5py.File(demos) as f:
+    with h5py.File(paths[0]) as f:
         state_dim = f["data/demo_0/obs/state"].shape[1] if "state" in args.obs_mode else None
+    slots = None
+    if args.pointer and state_dim is not None:
+        env = gym.make(rss_gym.suite(suites[0]).env_id)
+        slots = env.unwrapped.state_slots()
+        env.close()
     horizon = args.horizon or (8 if args.head == "flow" else 1)
     config = PolicyConfig(
         head=args.head,
@@ -94,33 +128,39 @@ def main(args: Args) -> dict:
         image_size=(args.image_size, args.image_size) if pixels else None,
         horizon=horizon,
         text_encoder=args.text_encoder,
+        null_instruction=args.null_instruction,
+        slots=slots,
     )
     policy = build_policy(config)
-    out = Path(args.out or f"runs/bc/{args.suite}_{args.head}" + (f"_mcsi{args.mcsi_k}" if args.mcsi_k else ""))
+    name = "all" if args.suite == "all" else "+".join(suites)
+    out = Path(args.out or f"runs/bc/{name}_{args.head}" + (f"_mcsi{args.mcsi_k}" if args.mcsi_k else ""))
     cfg = TrainConfig(
         steps=args.steps,
         batch_size=args.batch_size,
+        lr=args.lr,
         mcsi_k=args.mcsi_k,
         cond_dropout=args.cond_dropout,
         seed=args.seed,
         log_dir=str(out / "tensorboard"),
     )
     start = time.perf_counter()
-    policy, history = train_bc(policy, demos, cfg)
+    policy, history = train_bc(policy, DemoDataset(paths, obs_keys=policy.obs_keys, action_horizon=horizon), cfg)
     train_seconds = time.perf_counter() - start
-    save_policy(policy, out, {"train": asdict(cfg), "demos": str(demos)})
+    save_policy(policy, out, {"train": asdict(cfg), "demos": [str(p) for p in paths], "history": history})
     results = {}
     for name, model in (("base", policy), (f"steered_gamma{args.gamma}", ResidualSteering(policy, gamma=args.gamma))):
-        episodes = evaluate(
-            lambda batch, m=model: policy.act(batch, model=m),
-            args.suite,
-            episodes_per_task=args.eval_episodes,
-            perturbation=args.perturbation,
-            seed=args.seed,
-            obs_mode=args.obs_mode,
-            image_size=args.image_size,
-        )
-        results[name] = float(np.mean([e.success for e in episodes]))
+        for suite in suites:
+            episodes = evaluate(
+                lambda batch, m=model: policy.act(batch, model=m),
+                suite,
+                episodes_per_task=args.eval_episodes,
+                perturbation=args.perturbation,
+                seed=args.seed,
+                obs_mode=args.obs_mode,
+                image_size=args.image_size,
+                num_envs=10,
+            )
+            results[f"{suite}/{name}"] = float(np.mean([e.success for e in episodes]))
     summary = {
         "args": asdict(args),
         "train_seconds": train_seconds,

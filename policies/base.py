@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 import torch
-from rss_gym.policies.obs_encoders import ImageEncoder, StateEncoder
+from rss_gym.policies.obs_encoders import ImageEncoder, SlotPointer, StateEncoder
 from rss_gym.policies.text_encoders import NULL_INSTRUCTION, NULL_TOKEN, HashingTextEncoder, MiniLMEncoder
 from torch import nn
 
@@ -33,6 +33,8 @@ class PolicyConfig:
     flow_steps: int = 10
     bins: int = 21
     null_instruction: str = "token"  # what condition dropout and steering's null branch feed: see NULLS
+    slots: list[list[int]] | None = None  # the state's entities (e.g. TabletopEnv.state_slots()): a pointer
+    pointer_heads: int = 4
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self):
@@ -71,7 +73,9 @@ class LanguagePolicy(nn.Module):
     text like any other; with ``"empty"`` the empty string itself.
 
     The instruction's embedding conditions the observation features by FiLM (a per-feature scale
-    and shift, as in RT-1 and BC-Z) and is also concatenated to them. A frozen text encoder's
+    and shift, as in RT-1 and BC-Z) and is also concatenated to them. With ``config.slots`` (the
+    state's objects and zones), a :class:`SlotPointer` lets the instruction pick entities out of
+    the state and hands their entries to the head. A frozen text encoder's
     embeddings are centred and scaled with statistics of the training instructions (see
     :meth:`fit_text`), as the state is.
     """
@@ -85,7 +89,10 @@ class LanguagePolicy(nn.Module):
         self.text = HashingTextEncoder(c.text_dim) if c.text_encoder == "hashing" else MiniLMEncoder()
         text_out = self.text.dim
         n_obs = (c.state_dim is not None) + (c.image_size is not None)
-        self.fuse_dim = c.hidden * n_obs + c.hidden
+        self.pointer = None
+        if c.slots and c.state_dim:
+            self.pointer = SlotPointer(c.slots, c.hidden * (n_obs + 1), c.pointer_heads)
+        self.fuse_dim = c.hidden * n_obs + c.hidden + (self.pointer.out_dim if self.pointer else 0)
         self.text_proj = nn.Linear(text_out, c.hidden)
         self.film = nn.Linear(c.hidden, 2 * c.hidden * n_obs)
         nn.init.zeros_(self.film.weight)  # starts as plain concatenation
@@ -121,8 +128,8 @@ class LanguagePolicy(nn.Module):
         self.text_mean.copy_(emb.mean(0))
         self.text_scale.copy_((emb - emb.mean(0)).pow(2).sum(-1).mean().sqrt().clamp(min=1e-6))
 
-    def encode_text(self, instructions: Sequence[str]) -> torch.Tensor:
-        """(B, hidden) embeddings of the instructions, each distinct string encoded once per call."""
+    def _unique_text(self, instructions: Sequence[str]) -> tuple[torch.Tensor, torch.Tensor]:
+        """(U, hidden) embeddings of the distinct instructions, and each instruction's row in them."""
         unique = list(dict.fromkeys(instructions))
         texts = [t for t in unique if t != self.null_instruction or self.null_embedding is None]
         rows = []
@@ -132,10 +139,13 @@ class LanguagePolicy(nn.Module):
             rows.append(self.null_embedding[None])
             texts = [*texts, self.null_instruction]
         emb = torch.cat(rows) if len(rows) > 1 else rows[0]
-        if texts == list(instructions):
-            return emb
         index = {t: i for i, t in enumerate(texts)}
-        return emb[torch.tensor([index[t] for t in instructions], device=emb.device)]
+        return emb, torch.tensor([index[t] for t in instructions], device=emb.device)
+
+    def encode_text(self, instructions: Sequence[str]) -> torch.Tensor:
+        """(B, hidden) embeddings of the instructions, each distinct string encoded once per call."""
+        emb, index = self._unique_text(instructions)
+        return emb[index]
 
     def features(self, obs: Mapping[str, Any]) -> torch.Tensor:
         parts = []
@@ -143,10 +153,15 @@ class LanguagePolicy(nn.Module):
             parts.append(self.state_encoder(obs["state"]))
         if self.image_encoder is not None:
             parts.append(self.image_encoder(obs["image"]))
-        text = self.encode_text(list(obs["instruction"]))
-        scale, shift = self.film(text).chunk(2, dim=-1)
+        emb, index = self._unique_text(list(obs["instruction"]))
+        scale, shift = self.film(emb)[index].chunk(2, dim=-1)  # per distinct instruction, then spread
+        text = emb[index]
         observed = torch.cat(parts, dim=-1)
-        return torch.cat([observed * (1 + scale) + shift, text], dim=-1)
+        out = [observed * (1 + scale) + shift, text]
+        if self.pointer is not None:
+            state = obs["state"]
+            out.append(self.pointer(self.state_encoder.normalize(state), state, torch.cat([observed, text], dim=-1)))
+        return torch.cat(out, dim=-1)
 
     # ---- what every head provides -------------------------------------------------------
 

@@ -23,8 +23,49 @@ class StateEncoder(nn.Module):
         self.mean.copy_(states.mean(0))
         self.std.copy_(states.std(0).clamp(min=1e-3))
 
+    def normalize(self, state: torch.Tensor) -> torch.Tensor:
+        return (state - self.mean) / self.std
+
     def forward(self, state: torch.Tensor) -> torch.Tensor:
-        return self.net((state - self.mean) / self.std)
+        return self.net(self.normalize(state))
+
+
+class SlotPointer(nn.Module):
+    """Attention from the instruction over the state's entities (objects, zones): a pointer.
+
+    ``slots`` lists, per entity, the indices of its entries in the state vector (-1: padding that
+    reads as 0). Each head's query comes from the instruction and the observation features, each
+    entity's key is linear in its (normalized) entries plus a learned identity (cheap: the keys of
+    all entities of a batch of 1024 cost less than the policy's first layer); the output is, per head,
+    the attention-weighted entries themselves, so that "the red can" hands the head network that
+    can's exact position relative to the gripper. Entities absent from the scene (all entries 0)
+    are masked out.
+    """
+
+    def __init__(self, slots: list[list[int]], query_dim: int, heads: int = 4, dim: int = 32):
+        super().__init__()
+        width = {len(s) for s in slots}
+        if len(width) != 1:
+            raise ValueError(f"every slot needs the same number of entries (pad with -1), got widths {sorted(width)}")
+        self.register_buffer("index", torch.tensor(slots, dtype=torch.long))
+        self.heads, self.dim, self.width = heads, dim, width.pop()
+        self.identity = nn.Parameter(torch.randn(len(slots), dim) * 0.1)
+        self.key = nn.Linear(self.width, dim, bias=False)
+        self.query = nn.Linear(query_dim, heads * dim)
+        self.out_dim = heads * self.width
+
+    def forward(self, state: torch.Tensor, raw: torch.Tensor, query: torch.Tensor) -> torch.Tensor:
+        """``state`` normalized and ``raw`` (B, state_dim); ``query`` (B, query_dim) -> (B, out_dim)."""
+        pad = state.new_zeros(state.shape[0], 1)
+        index = torch.where(self.index < 0, state.shape[1], self.index)
+        entries = torch.cat([state, pad], dim=1)[:, index]  # (B, S, width)
+        present = torch.cat([raw, pad], dim=1)[:, index].abs().sum(-1) > 0  # (B, S)
+        entries = entries * present.unsqueeze(-1)
+        keys = self.key(entries) + self.identity
+        q = self.query(query).view(-1, self.heads, self.dim)
+        logits = torch.einsum("bhd,bsd->bhs", q, keys) / self.dim**0.5
+        weights = logits.masked_fill(~present.unsqueeze(1), -1e9).softmax(-1)
+        return torch.einsum("bhs,bsw->bhw", weights, entries).flatten(1)
 
 
 class ImageEncoder(nn.Module):

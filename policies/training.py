@@ -114,7 +114,7 @@ def train_bc(
     null = policy.null_instruction
 
     opt = torch.optim.AdamW(
-        [p for p in policy.parameters() if p.requires_grad], lr=cfg.lr, weight_decay=cfg.weight_decay, foreach=True
+        [p for p in policy.parameters() if p.requires_grad], lr=cfg.lr, weight_decay=cfg.weight_decay, fused=True
     )
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: cosine_with_warmup(s, cfg.warmup, cfg.steps))
     ema = EMA(policy, cfg.ema)

@@ -258,3 +258,27 @@ def test_one_dataset_reads_the_demos_of_several_suites(demos, tmp_path):
     assert {d.task_id for d in both.demos} == {"goal_00", "goal_07", "long_00"}
     assert len(both) == len(DemoDataset(demos)) + len(DemoDataset(press))
     assert len(DemoDataset([demos, press], max_per_task=1).demos) == 3  # counted per task of each suite
+
+
+def test_the_pointer_hands_the_head_the_entries_of_the_entities_in_the_scene():
+    import gymnasium as gym
+    from rss_gym.policies.obs_encoders import SlotPointer
+
+    env = gym.make("rss_gym/TabletopGoal-v0")
+    obs, _ = env.reset(seed=0, options={"task": 0, "init_state": 0})
+    slots = env.unwrapped.state_slots()
+    env.close()
+    assert len(slots) == 18 and all(len(s) == 10 for s in slots)  # 16 objects, 2 zones (padded)
+    pointer = SlotPointer(slots, query_dim=8, heads=2)
+    state = torch.zeros(1, 184)
+    lay = env.unwrapped.state_layout
+    state[0, lay["plate_pose"]] = torch.tensor([1.3, 0.7, 0.4, 1.0, 0.0, 0.0, 0.0])
+    state[0, lay["plate_rel"]] = torch.tensor([0.1, -0.2, 0.3])
+    out = pointer(state, state, torch.randn(1, 8)).view(2, 10)
+    expected = torch.cat([state[0, lay["plate_pose"]], state[0, lay["plate_rel"]]])
+    assert torch.allclose(out, expected.expand(2, 10))  # the only entity present: every head points at it
+    policy = build_policy(PolicyConfig(head="gaussian", state_dim=184, hidden=32, slots=slots))
+    real = {"state": torch.as_tensor(obs["state"])[None], "instruction": [obs["instruction"]]}
+    assert policy(real).mean.shape == (1, 4) and policy.pointer.out_dim == 40
+    with pytest.raises(ValueError, match="same number of entries"):
+        SlotPointer([[0, 1], [2]], query_dim=8)

@@ -111,6 +111,15 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: di
         policy = load_policy(policy_dir / job.suite / job.init_from).train()
     else:
         state_dim = data.demos[0].obs["state"].shape[1]
+        slots = None
+        if config["policy"]["pointer"]:
+            import gymnasium as gym
+
+            from rss_gym.tasks import suite as get_suite
+
+            env = gym.make(get_suite(job.trains_on[0]).env_id)
+            slots = env.unwrapped.state_slots()  # every Tabletop suite has the same
+            env.close()
         policy = build_policy(
             PolicyConfig(
                 head=job.head,
@@ -119,6 +128,7 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: di
                 text_encoder=config["policy"]["text_encoder"],
                 hidden=int(config["policy"]["hidden"]),
                 null_instruction=config["policy"]["null_instruction"],
+                slots=slots,
             )
         )
     cfg = TrainConfig(

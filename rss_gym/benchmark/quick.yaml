@@ -18,6 +18,7 @@ policy:                    # base and MCSI are each ONE policy trained on all th
   text_encoder: minilm     # minilm (frozen all-MiniLM-L6-v2) | hashing (trainable GRU); docs/text_encoders.md
   hidden: 256
   null_instruction: token  # the null of condition dropout and RAS: token (learned, not any text) | empty ("")
+  pointer: true            # attention from the instruction over the state's objects and zones
 
 train:
   steps: 8000              # optimizer steps per policy

@@ -215,6 +215,23 @@ class TabletopEnv(gym.Env):
             i += size
         return out
 
+    def state_slots(self) -> list[list[int]]:
+        """The state's entities for an object-centric policy: one row of state indices per catalogue
+        object (its pose, then its position relative to the gripper) and per zone (position, relative
+        position, then -1: padding that reads as 0)."""
+        lay = self.state_layout
+        rows = [
+            [*range(lay[f"{n}_pose"].start, lay[f"{n}_pose"].stop), *range(lay[f"{n}_rel"].start, lay[f"{n}_rel"].stop)]
+            for n in STATE_OBJECTS
+        ]
+        for z in STATE_ZONES:
+            row = [
+                *range(lay[f"{z}_pos"].start, lay[f"{z}_pos"].stop),
+                *range(lay[f"{z}_rel"].start, lay[f"{z}_rel"].stop),
+            ]
+            rows.append(row + [-1] * (len(rows[0]) - len(row)))
+        return rows
+
     def _state(self) -> np.ndarray:
         d = self.data
         grip = d.site_xpos[self._grip_site]
