@@ -83,12 +83,13 @@ class Neighbourhoods:
 
 def train_bc(
     policy: LanguagePolicy,
-    demos: str | Path | DemoDataset,
+    demos: str | Path | list[str | Path] | DemoDataset,
     config: TrainConfig | None = None,
     teacher: Teacher | None = None,
     progress: bool = True,
 ) -> tuple[LanguagePolicy, list[dict]]:
-    """Train ``policy`` on ``demos``; returns the EMA policy (in eval mode) and the loss history."""
+    """Train ``policy`` on ``demos`` (a file, several, or a dataset); returns the EMA policy (in eval
+    mode) and the loss history."""
     cfg = config or TrainConfig()
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)

@@ -73,7 +73,7 @@ class Unit:
     """Episodes of one policy at one gamma (and flow step count), run as one lockstep batch."""
 
     id: str
-    source: str  # where the policy comes from, e.g. "ckpt:runs/quick/policies/goal/base"
+    source: str  # where the policy comes from, e.g. "ckpt:runs/quick/policies/all/base"
     policy: str
     training: str
     head: str

@@ -377,10 +377,53 @@ def _finding(
 def _method_findings(rows: list[dict], columns: list[str], column_of: Callable[[dict], str]) -> list[str]:
     by_method = group_by(rows, lambda r: r["method"])
     lines = []
+    widths = []
     for method in ordered(by_method, METHODS):
         if method != "base":
             lines += _finding(method, by_method[method], "base", by_method.get("base", []), columns, column_of)
+            comparison = compare(by_method[method], by_method.get("base", []))
+            if comparison.treated.n:
+                low, high = comparison.interval
+                widths.append(f"{method} ±{50 * (high - low):.1f} pp (n = {comparison.treated.n})")
+    if widths:
+        lines.append("- Half-width of the pooled 95% interval of each method's difference from base: " + "; ".join(widths) + ".")
     return lines or ["- Only `base` episodes; nothing to compare."]
+
+
+def _perturbation_findings(rows: list[dict], columns: list[str], column_of: Callable[[dict], str]) -> list[str]:
+    """Per column: what the perturbation does to the instruction, and every method against base there."""
+    from rss_gym.language.registry import PERTURBATIONS, parse_spec
+
+    lines = ["By perturbation (each method against base in that column):", ""]
+    by_column = group_by(rows, column_of)
+    for column in columns:
+        cell = by_column.get(column, [])
+        if not cell:
+            continue
+        spec = str(cell[0].get("perturbation_spec") or column)
+        try:
+            names = [name for name, _ in parse_spec(spec)]
+        except ValueError:  # rows from elsewhere may name a perturbation this install does not have
+            names = []
+        if names:
+            what = "; ".join(PERTURBATIONS[n].description.rstrip(".") for n in names)
+            keeps = all(PERTURBATIONS[n].preserves_meaning for n in names)
+            meaning = "keeps the task's meaning" if keeps else "removes or changes what the task is"
+        else:
+            what, meaning = f"spec {spec!r}", "not in this install's registry"
+        by_method = group_by(cell, lambda r: r["method"])
+        base = by_method.get("base", [])
+        parts = [f"base {_percent(tally(base))}"] if base else []
+        for method in ordered(by_method, METHODS):
+            if method == "base" or not base:
+                continue
+            c = compare(by_method[method], base)
+            low, high = c.interval
+            parts.append(
+                f"{method} {100 * c.treated.rate:.0f}% ({_signed(100 * c.difference)} pp, [{_signed(100 * low)}, {_signed(100 * high)}], {c.verdict})"
+            )
+        lines.append(f"- **{column}** ({what}; {meaning}): " + "; ".join(parts) + ".")
+    return [*lines, ""]
 
 
 def _findings_section(rows: list[dict], meta: dict) -> list[str]:
@@ -391,7 +434,9 @@ def _findings_section(rows: list[dict], meta: dict) -> list[str]:
         if not selected:
             lines += _none_at_main_gamma(experiment) if experiment_rows(rows, experiment) else _not_run(experiment)
             continue
-        lines += [*_method_findings(selected, *columns_for(experiment, selected, meta)), ""]
+        columns, column_of = columns_for(experiment, selected, meta)
+        lines += [*_method_findings(selected, columns, column_of), ""]
+        lines += _perturbation_findings(selected, columns, column_of)
 
     lines += ["### Steering-coefficient ablation (gamma)", ""]
     every = experiment_rows(rows, "gamma")
