@@ -49,7 +49,7 @@ class Args:
     steps: int = 8000
     batch_size: int = 1024
     lr: float = 3e-3
-    mcsi_k: int = 0  # K > 0: MCSI with K paraphrases per sample
+    mcsi_k: int = 0  # K > 1: MCSI over the instruction and K - 1 paraphrases per sample
     cond_dropout: float = 0.1
     horizon: int = 0  # 0: 8 for the flow head, 1 otherwise
     gamma: float = 1.5  # steering coefficient for the steered evaluation

@@ -1,7 +1,8 @@
 """Behaviour cloning on demonstrations, with condition dropout and MCSI.
 
 MCSI (Monte Carlo Syntactic Integration): each sample's loss is the mean of the policy loss over
-K paraphrases of its instruction from a teacher (the paper's Expected Semantic Loss). Condition
+the K points of its instruction's neighbourhood, the instruction and K - 1 paraphrases from a
+teacher (the paper's Expected Semantic Loss). Condition
 dropout replaces the instruction by the policy's null instruction with probability ``cond_dropout``, so
 that the policy learns the null branch ``ResidualSteering`` needs.
 """
@@ -70,14 +71,17 @@ def cosine_with_warmup(step: int, warmup: int, total: int) -> float:
 
 
 class Neighbourhoods:
-    """K teacher paraphrases per instruction, asked once and cached."""
+    """The K points of an instruction's neighbourhood: the instruction itself and K - 1 teacher
+    paraphrases (the expectation is over wordings around the instruction, which is one of them),
+    asked once and cached."""
 
     def __init__(self, teacher: Teacher, k: int, seed: int):
         self.teacher, self.k, self.seed, self.table = teacher, k, seed, {}
 
     def __call__(self, instruction: str) -> list[str]:
         if instruction not in self.table:
-            self.table[instruction] = self.teacher.paraphrases(instruction, self.k, seed=self.seed)
+            rest = self.teacher.paraphrases(instruction, self.k - 1, seed=self.seed) if self.k > 1 else []
+            self.table[instruction] = [instruction, *rest]
         return self.table[instruction]
 
 

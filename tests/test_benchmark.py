@@ -75,7 +75,7 @@ def test_config_names_bad_keys_and_values(tmp_path):
     path.write_text("preset: full\neval: {gamma: 2.0}\n")
     c = load_config(path)
     assert c["eval"] == {"episodes_per_task": 50, "gamma": 2.0, "batch": 10}
-    assert load_config()["eval"]["episodes_per_task"] == 3  # the quick preset is the default
+    assert load_config()["eval"]["episodes_per_task"] == 5  # the quick preset is the default
 
 
 def test_plan_shares_episodes_between_experiments_and_is_deterministic():
@@ -125,7 +125,11 @@ def test_tiny_benchmark_writes_rows_report_plots_and_video(tiny_run):
     report = (tiny_run / "report.md").read_text()
     for heading in ("Origin", "M4", "R1", "10-steps", "+RAS & MCSI"):
         assert heading in report
-    assert list((tiny_run / "plots").glob("*.png"))
+    assert "- Null instruction: token: a dedicated learned token" in report  # the run's convention, stated
+    assert "- **M4** (Each word replaced by" in report and "removes or changes what the task is" in report
+    assert "Half-width of the pooled 95% interval of each method's difference from base: +RAS ±" in report
+    assert (tiny_run / "plots" / "training_loss.png").stat().st_size > 5_000  # every trained policy's loss
+    assert json.loads((tiny_run / "policies" / "all" / "mcsi" / "config.json").read_text())["history"]
     video = next((tiny_run / "videos").glob("*.mp4"))
     assert video.stat().st_size > 10_000
 

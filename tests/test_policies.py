@@ -92,10 +92,11 @@ def test_mcsi_averages_over_the_teachers_neighbourhood_and_dropout_uses_the_null
     train_bc(
         policy, demos, TrainConfig(steps=3, batch_size=8, mcsi_k=4, cond_dropout=0.0), teacher=teacher, progress=False
     )
-    assert {k for _, k in teacher.asked} == {4} and len(teacher.asked) == 2  # once per instruction, cached
-    hoods = {i: set(teacher.paraphrases(i, 4, seed=0)) for i, _ in teacher.asked[:2]}
+    assert {k for _, k in teacher.asked} == {3} and len(teacher.asked) == 2  # once per instruction, cached
+    hoods = {i: {i, *teacher.paraphrases(i, 3, seed=0)} for i, _ in teacher.asked[:2]}  # the instruction is one
     assert all(len(batch) == 32 for batch in seen)  # 8 samples x K = 4
     assert all(any(t in h for h in hoods.values()) for batch in seen for t in batch)
+    assert all(batch[i] in hoods for batch in seen for i in range(0, 32, 4))  # each sample's first point
     seen.clear()
     train_bc(policy, demos, TrainConfig(steps=2, batch_size=8, cond_dropout=1.0), progress=False)
     assert all(t == NULL_TOKEN for batch in seen for t in batch)  # the null token, not the blank ""

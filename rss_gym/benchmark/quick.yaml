@@ -21,15 +21,15 @@ policy:                    # base and MCSI are each ONE policy trained on all th
   pointer: true            # attention from the instruction over the state's objects and zones
 
 train:
-  steps: 8000              # optimizer steps per policy
+  steps: 5000              # optimizer steps per policy
   batch_size: 1024         # samples per step (plain BC); large batches learn far more per second here
   lr: 3.0e-3               # peak learning rate (warmup, then cosine decay)
-  mcsi_k: 4                # MCSI: paraphrases per sample (the grammar teacher's train partition)
-  mcsi_batch_size: 256     # MCSI: samples per step, each under its K paraphrases (the same rows per step)
+  mcsi_k: 4                # MCSI: neighbourhood size, the instruction and K - 1 paraphrases (grammar teacher, train partition)
+  mcsi_batch_size: 256     # MCSI: samples per step, each at its K points (1024 rows per step, as plain BC)
   cond_dropout: 0.1        # instruction replaced by the null one, so the policy learns the null branch
 
 eval:
-  episodes_per_task: 3     # fixed initial states 0..n-1 of every task, per cell (Table 1: 1,200 per method)
+  episodes_per_task: 5     # fixed initial states 0..n-1 of every task, per cell (Table 1: 2,000 per method)
   gamma: 1.5               # the steering coefficient of +RAS and +RAS & MCSI
   batch: 10                # episodes run in lockstep per work unit (one policy call per step)
 

@@ -386,7 +386,9 @@ def _method_findings(rows: list[dict], columns: list[str], column_of: Callable[[
                 low, high = comparison.interval
                 widths.append(f"{method} ±{50 * (high - low):.1f} pp (n = {comparison.treated.n})")
     if widths:
-        lines.append("- Half-width of the pooled 95% interval of each method's difference from base: " + "; ".join(widths) + ".")
+        lines.append(
+            "- Half-width of the pooled 95% interval of each method's difference from base: " + "; ".join(widths) + "."
+        )
     return lines or ["- Only `base` episodes; nothing to compare."]
 
 
