@@ -34,7 +34,11 @@ class TrainConfig:
     ema: float = 0.999
     grad_clip: float = 10.0
     cond_dropout: float = 0.1
-    mcsi_k: int = 0  # 0: plain BC; K > 0: MCSI with K paraphrases per sample
+    mcsi_k: int = 0  # 0: plain BC; K > 1: MCSI over the instruction and K - 1 paraphrases
+    # MCSI: how many of the K points each sample is trained under per step, drawn at random (0: all
+    # K, the exact mean). Fewer draws estimate the same expected loss at a fraction of the cost, so
+    # that MCSI sees as many samples per step as plain BC for the same compute.
+    mcsi_draws: int = 0
     teacher: str = "grammar"
     seed: int = 0
     log_dir: str | None = None
@@ -108,6 +112,8 @@ def train_bc(
         policy.fit_text([d.instruction for d in data.demos])
     hoods = None
     if cfg.mcsi_k > 0:
+        if not 0 <= cfg.mcsi_draws <= cfg.mcsi_k:
+            raise ValueError(f"mcsi_draws must be in [0, mcsi_k={cfg.mcsi_k}], got {cfg.mcsi_draws}")
         hoods = Neighbourhoods(teacher or make_teacher(cfg.teacher), cfg.mcsi_k, cfg.seed)
     # Whole dataset as tensors: small enough, and far faster than a DataLoader on CPU.
     obs_all = {k: torch.as_tensor(np.concatenate([d.obs[k] for d in data.demos])) for k in keys}
@@ -133,7 +139,8 @@ def train_bc(
     start = time.perf_counter()
     bar = tqdm(
         range(cfg.steps),
-        desc=f"train {policy.config.head}" + (f" mcsi k={cfg.mcsi_k}" if hoods else ""),
+        desc=f"train {policy.config.head}"
+        + (f" mcsi k={cfg.mcsi_k} draws={cfg.mcsi_draws or cfg.mcsi_k}" if hoods else ""),
         disable=not progress,
     )
     was_deterministic = torch.are_deterministic_algorithms_enabled()
@@ -149,9 +156,13 @@ def train_bc(
                 texts = [null if dr else t for t, dr in zip(instructions, drop, strict=True)]
                 rows = torch.as_tensor(b)
                 k = 1
-            else:  # Expected Semantic Loss: every sample under each of its K paraphrases
-                k = cfg.mcsi_k
-                texts = [null if dr else p for t, dr in zip(instructions, drop, strict=True) for p in hoods(t)]
+            else:  # Expected Semantic Loss: each sample under k points of its neighbourhood
+                k = cfg.mcsi_draws or cfg.mcsi_k
+                texts = []
+                for t, dr in zip(instructions, drop, strict=True):
+                    hood = hoods(t)
+                    points = hood if k == len(hood) else [hood[j] for j in rng.choice(len(hood), k, replace=False)]
+                    texts += [null] * k if dr else points
                 rows = torch.as_tensor(b).repeat_interleave(k)
             obs = {key: obs_all[key][rows] for key in keys}
             obs["instruction"] = texts

@@ -102,6 +102,26 @@ def test_mcsi_averages_over_the_teachers_neighbourhood_and_dropout_uses_the_null
     assert all(t == NULL_TOKEN for batch in seen for t in batch)  # the null token, not the blank ""
 
 
+def test_mcsi_with_fewer_draws_samples_the_neighbourhood_at_the_cost_of_plain_bc(demos):
+    seen = []
+
+    class Spy(type(_policy("gaussian"))):
+        def loss(self, obs, actions):
+            seen.append(list(obs["instruction"]))
+            return super().loss(obs, actions)
+
+    policy = Spy(PolicyConfig(head="gaussian", state_dim=184, hidden=32, text_dim=16))
+    teacher = RecordingTeacher()
+    config = TrainConfig(steps=40, batch_size=8, mcsi_k=4, mcsi_draws=1, cond_dropout=0.0, warmup=1)
+    train_bc(policy, demos, config, teacher=teacher, progress=False)
+    hoods = {i: {i, *teacher.paraphrases(i, 3, seed=0)} for i, _ in list(teacher.asked)}
+    assert all(len(batch) == 8 for batch in seen)  # one row per sample, as plain BC
+    drawn = {t for batch in seen for t in batch}
+    assert drawn == set().union(*hoods.values())  # over the steps every point of every neighbourhood
+    with pytest.raises(ValueError, match=r"mcsi_draws must be in \[0, mcsi_k=4\], got 5"):
+        train_bc(policy, demos, TrainConfig(steps=1, mcsi_k=4, mcsi_draws=5), teacher=teacher, progress=False)
+
+
 def test_evaluation_does_not_depend_on_the_number_of_envs(demos):
     policy, _ = train_bc(_policy("tokens"), demos, TrainConfig(steps=5, batch_size=16, warmup=1), progress=False)
 

@@ -7,7 +7,8 @@ demos:
 train:
   steps: 30000
   mcsi_k: 8
-  mcsi_batch_size: 128
+  mcsi_draws: 2
+  mcsi_batch_size: 1024
 eval:
   episodes_per_task: 50
 experiments:

@@ -135,6 +135,7 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: di
         steps=job.steps,
         batch_size=int(t["mcsi_batch_size"] if mcsi else t["batch_size"]),
         mcsi_k=int(t["mcsi_k"]) if mcsi else 0,
+        mcsi_draws=int(t["mcsi_draws"]) if mcsi else 0,
         lr=float(t["lr"]),
         cond_dropout=float(t["cond_dropout"]),
         warmup=min(200, max(1, job.steps // 10)),

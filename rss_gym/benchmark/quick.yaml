@@ -25,7 +25,8 @@ train:
   batch_size: 1024         # samples per step (plain BC); large batches learn far more per second here
   lr: 3.0e-3               # peak learning rate (warmup, then cosine decay)
   mcsi_k: 4                # MCSI: neighbourhood size, the instruction and K - 1 paraphrases (grammar teacher, train partition)
-  mcsi_batch_size: 256     # MCSI: samples per step, each at its K points (1024 rows per step, as plain BC)
+  mcsi_draws: 1            # MCSI: points of the neighbourhood drawn per sample and step (0: all K, the exact mean)
+  mcsi_batch_size: 1024    # MCSI: samples per step (x draws rows: here as many samples and rows as plain BC)
   cond_dropout: 0.1        # instruction replaced by the null one, so the policy learns the null branch
 
 eval:
