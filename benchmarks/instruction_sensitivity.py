@@ -17,7 +17,8 @@ action (xyz):
           involved), and the policy's action under the own instruction must be closest (cosine)
           to an e_l that is the own task's motion (cos(e_l, e_own) > 0.95: tasks whose experts
           start the same way, e.g. "put the red cube on the plate" and "... in the bowl", are
-          not told apart by a first motion). Chance: 1 / the number of distinct motions.
+          not told apart by a first motion). Chance: the share of the suite's tasks whose expert
+          motion there is the own task's (what an instruction drawn at random would score).
 """
 
 from __future__ import annotations
@@ -63,7 +64,7 @@ def measure(policy, suite: str, states: int) -> dict[str, float]:
     s = rss_gym.suite(suite)
     instructions = [t.instruction for t in s.tasks]
     env = gym.make(s.env_id)
-    delta, swap, picks = [], [], []
+    delta, swap, picks, chance = [], [], [], []
     for task in range(len(s.tasks)):
         for k in range(states):
             obs, _ = env.reset(seed=0, options={"task": task, "init_state": k})
@@ -77,8 +78,14 @@ def measure(policy, suite: str, states: int) -> dict[str, float]:
             swap.append(np.linalg.norm(others - own, axis=1).mean() / scale)
             nearest = motions[int(np.argmax(cosine(motions, own)))]
             picks.append(int(cosine(nearest[None], motions[task])[0] > 0.95))
+            chance.append(float(np.mean(cosine(motions, motions[task]) > 0.95)))
     env.close()
-    return {"delta": float(np.mean(delta)), "swap": float(np.mean(swap)), "picks": float(np.mean(picks))}
+    return {
+        "delta": float(np.mean(delta)),
+        "swap": float(np.mean(swap)),
+        "picks": float(np.mean(picks)),
+        "chance": float(np.mean(chance)),
+    }
 
 
 def main() -> None:
@@ -95,8 +102,7 @@ def main() -> None:
             print(f"{suite:8s} (no checkpoint at {path})")
             continue
         r = measure(load_policy(path), suite, args.states)
-        chance = 1 / len(rss_gym.suite(suite).tasks)
-        print(f"{suite:8s} {r['delta']:6.2f} {r['swap']:6.2f} {r['picks']:6.0%} {chance:6.0%}")
+        print(f"{suite:8s} {r['delta']:6.2f} {r['swap']:6.2f} {r['picks']:6.0%} {r['chance']:6.0%}")
 
 
 if __name__ == "__main__":

@@ -70,7 +70,7 @@ def _training_curves(histories: dict[str, list[dict]], out_dir: Path) -> list[Pa
     for name, history in trained.items():
         ax.plot([r["step"] for r in history], [r["loss"] for r in history], label=name)
     ax.set_xlabel("optimizer step")
-    ax.set_ylabel("training loss (per sample; MCSI: mean over the neighbourhood)")
+    ax.set_ylabel("loss (MCSI: over the drawn points)")
     ax.set_title("Training loss")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
