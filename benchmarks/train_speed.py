@@ -5,7 +5,8 @@
 The bare loop is the least a BC step can cost here: a plain 3x256 MLP on the state and a one-hot
 of the task, squared error, Adam, the batch gathered from tensors. ``train_bc`` adds the text
 encoder, FiLM, the Gaussian head's scale, condition dropout, EMA, gradient clipping and the
-schedule; with ``--mcsi-k`` it also times an MCSI step (``--mcsi-batch`` samples x K paraphrases).
+schedule; with ``--mcsi-k`` it also times an MCSI step as the quick preset takes it (one of the K
+points of each sample's neighbourhood drawn per step, ``--mcsi-draws 1``, on the same batch).
 Rounds are interleaved and the table reports medians of steps/s and of the per-round ratio.
 Demonstrations of the Goal suite are collected into ``runs/demos/`` if missing.
 """
@@ -56,13 +57,14 @@ def bare_loop(data: DemoDataset, steps: int, batch: int) -> float:
     return time.perf_counter() - start
 
 
-def library(data: DemoDataset, steps: int, batch: int, text_encoder: str, mcsi_k: int = 0) -> float:
+def library(data: DemoDataset, steps: int, batch: int, text_encoder: str, mcsi_k: int = 0, draws: int = 0) -> float:
     """Seconds for ``steps`` steps of ``train_bc`` (its setup included: a few tens of ms)."""
     state_dim = data.demos[0].obs["state"].shape[1]
     policy = build_policy(PolicyConfig(head="gaussian", state_dim=state_dim, text_encoder=text_encoder))
     policy.text(sorted({d.instruction for d in data.demos}))  # a frozen encoder's cache, as in any real run
     start = time.perf_counter()
-    train_bc(policy, data, TrainConfig(steps=steps, batch_size=batch, mcsi_k=mcsi_k, warmup=10), progress=False)
+    config = TrainConfig(steps=steps, batch_size=batch, mcsi_k=mcsi_k, mcsi_draws=draws, warmup=10)
+    train_bc(policy, data, config, progress=False)
     return time.perf_counter() - start
 
 
@@ -73,7 +75,7 @@ def main() -> None:
     parser.add_argument("--batch", type=int, default=256)
     parser.add_argument("--text-encoders", default="minilm,hashing")
     parser.add_argument("--mcsi-k", type=int, default=4)
-    parser.add_argument("--mcsi-batch", type=int, default=128)
+    parser.add_argument("--mcsi-draws", type=int, default=1)
     parser.add_argument("--demos", default="runs/demos/goal_20demos_noise0.1_seed0.hdf5")
     args = parser.parse_args()
     torch.set_num_threads(max(1, os.cpu_count() or 1))
@@ -84,8 +86,8 @@ def main() -> None:
     for enc in args.text_encoders.split(","):
         runs[f"train_bc, {enc}"] = lambda e=enc: library(data, args.steps, args.batch, e)
         if args.mcsi_k:
-            runs[f"train_bc, {enc}, MCSI K={args.mcsi_k} x {args.mcsi_batch}"] = lambda e=enc: library(
-                data, args.steps, args.mcsi_batch, e, args.mcsi_k
+            runs[f"train_bc, {enc}, MCSI K={args.mcsi_k}, {args.mcsi_draws} drawn"] = lambda e=enc: library(
+                data, args.steps, args.batch, e, args.mcsi_k, args.mcsi_draws
             )
     seconds: dict[str, list[float]] = {k: [] for k in runs}
     for _ in range(args.rounds):
@@ -93,7 +95,7 @@ def main() -> None:
             seconds[name].append(fn())
     bare = seconds[next(iter(runs))]
     print(f"{len(data)} samples, batch {args.batch}, {args.steps} steps, {torch.get_num_threads()} threads")
-    print("| loop | steps/s | bare / this (median of rounds) |")
+    print("| loop | steps/s | time per step vs bare (median of per-round ratios) |")
     print("|---|---:|---:|")
     for name, secs in seconds.items():
         ratio = statistics.median(s / b for s, b in zip(secs, bare, strict=True))
