@@ -220,15 +220,13 @@ class TabletopEnv(gym.Env):
         object (its pose, then its position relative to the gripper) and per zone (position, relative
         position, then -1: padding that reads as 0)."""
         lay = self.state_layout
-        rows = [
-            [*range(lay[f"{n}_pose"].start, lay[f"{n}_pose"].stop), *range(lay[f"{n}_rel"].start, lay[f"{n}_rel"].stop)]
-            for n in STATE_OBJECTS
-        ]
+
+        def entries(key: str) -> list[int]:
+            return list(range(lay[key].start, lay[key].stop))
+
+        rows = [entries(f"{n}_pose") + entries(f"{n}_rel") for n in STATE_OBJECTS]
         for z in STATE_ZONES:
-            row = [
-                *range(lay[f"{z}_pos"].start, lay[f"{z}_pos"].stop),
-                *range(lay[f"{z}_rel"].start, lay[f"{z}_rel"].stop),
-            ]
+            row = entries(f"{z}_pos") + entries(f"{z}_rel")
             rows.append(row + [-1] * (len(rows[0]) - len(row)))
         return rows
 
