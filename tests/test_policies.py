@@ -79,15 +79,20 @@ class RecordingTeacher(GrammarTeacher):
         return super().paraphrases(instruction, k, **kw)
 
 
-def test_mcsi_averages_over_the_teachers_neighbourhood_and_dropout_uses_the_null(demos):
-    seen = []
+def _spy_policy():
+    """A small Gaussian policy that records the instructions of every batch it is trained on."""
+    seen: list[list[str]] = []
 
     class Spy(type(_policy("gaussian"))):
         def loss(self, obs, actions):
             seen.append(list(obs["instruction"]))
             return super().loss(obs, actions)
 
-    policy = Spy(PolicyConfig(head="gaussian", state_dim=184, hidden=32, text_dim=16))
+    return Spy(PolicyConfig(head="gaussian", state_dim=184, hidden=32, text_dim=16)), seen
+
+
+def test_mcsi_averages_over_the_teachers_neighbourhood_and_dropout_uses_the_null(demos):
+    policy, seen = _spy_policy()
     teacher = RecordingTeacher()
     train_bc(
         policy, demos, TrainConfig(steps=3, batch_size=8, mcsi_k=4, cond_dropout=0.0), teacher=teacher, progress=False
@@ -103,14 +108,7 @@ def test_mcsi_averages_over_the_teachers_neighbourhood_and_dropout_uses_the_null
 
 
 def test_mcsi_with_fewer_draws_samples_the_neighbourhood_at_the_cost_of_plain_bc(demos):
-    seen = []
-
-    class Spy(type(_policy("gaussian"))):
-        def loss(self, obs, actions):
-            seen.append(list(obs["instruction"]))
-            return super().loss(obs, actions)
-
-    policy = Spy(PolicyConfig(head="gaussian", state_dim=184, hidden=32, text_dim=16))
+    policy, seen = _spy_policy()
     teacher = RecordingTeacher()
     config = TrainConfig(steps=40, batch_size=8, mcsi_k=4, mcsi_draws=1, cond_dropout=0.0, warmup=1)
     train_bc(policy, demos, config, teacher=teacher, progress=False)
