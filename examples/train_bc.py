@@ -29,6 +29,7 @@ from rss_gym.wrappers import ResidualSteering  # noqa: E402
 
 import rss_gym  # noqa: E402
 from rss_gym.demos import DemoDataset, collect_demos, env_args  # noqa: E402
+from rss_gym.envs.tabletop.env import state_slots  # noqa: E402
 from rss_gym.evaluation import evaluate  # noqa: E402
 
 OBS_MODES = ("state", "pixels", "state+pixels")
@@ -111,16 +112,10 @@ def main(args: Args) -> dict:
                 f"asked for {args.obs_mode!r}, {args.image_size}: pass matching --obs-mode / --image-size or another --demos"
             )
         paths.append(demos)
-    import gymnasium as gym
     import h5py
 
     with h5py.File(paths[0]) as f:
         state_dim = f["data/demo_0/obs/state"].shape[1] if "state" in args.obs_mode else None
-    slots = None
-    if args.pointer and state_dim is not None:
-        env = gym.make(rss_gym.suite(suites[0]).env_id)
-        slots = env.unwrapped.state_slots()
-        env.close()
     horizon = args.horizon or (8 if args.head == "flow" else 1)
     config = PolicyConfig(
         head=args.head,
@@ -129,7 +124,7 @@ def main(args: Args) -> dict:
         horizon=horizon,
         text_encoder=args.text_encoder,
         null_instruction=args.null_instruction,
-        slots=slots,
+        slots=state_slots() if args.pointer and state_dim is not None else None,
     )
     policy = build_policy(config)
     name = "all" if args.suite == "all" else "+".join(suites)

@@ -95,6 +95,7 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: di
     import torch
 
     from rss_gym.demos.dataset import DemoDataset
+    from rss_gym.envs.tabletop.env import state_slots
     from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, load_policy, save_policy, train_bc
 
     out = policy_dir / job.suite / job.name
@@ -111,15 +112,6 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: di
         policy = load_policy(policy_dir / job.suite / job.init_from).train()
     else:
         state_dim = data.demos[0].obs["state"].shape[1]
-        slots = None
-        if config["policy"]["pointer"]:
-            import gymnasium as gym
-
-            from rss_gym.tasks import suite as get_suite
-
-            env = gym.make(get_suite(job.trains_on[0]).env_id)
-            slots = env.unwrapped.state_slots()  # every Tabletop suite has the same
-            env.close()
         policy = build_policy(
             PolicyConfig(
                 head=job.head,
@@ -128,7 +120,7 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: di
                 text_encoder=config["policy"]["text_encoder"],
                 hidden=int(config["policy"]["hidden"]),
                 null_instruction=config["policy"]["null_instruction"],
-                slots=slots,
+                slots=state_slots() if config["policy"]["pointer"] else None,  # the same in every suite
             )
         )
     cfg = TrainConfig(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import zlib
+from functools import cache
 from typing import Any
 
 import cv2
@@ -35,6 +36,41 @@ _GRIPPER_HOME_OFFSET = np.array([-0.498, 0.005, -0.431 + 0.2])
 STATE_OBJECTS = tuple(catalogue()["objects"])
 STATE_BUTTONS = tuple(n for n in STATE_OBJECTS if object_spec(n).kind == "button")
 STATE_ZONES = tuple(sorted({z for name in all_suites() for z in get_suite(name).zones}))
+
+
+@cache
+def state_layout() -> dict[str, slice]:
+    """The state vector's named slices, one layout for every suite: each catalogue object and each
+    zone of the family has its place, so that one policy can read every suite (as the paper's
+    policies, trained on the four LIBERO suites together). An object or zone absent from the
+    episode reads as zeros."""
+    sizes = {"grip_pos": 3, "grip_quat": 4, "grip_vel": 3, "finger_width": 1}
+    sizes.update({f"{n}_pose": 7 for n in STATE_OBJECTS})
+    sizes.update({f"{n}_on": 1 for n in STATE_BUTTONS})
+    sizes.update({f"{z}_pos": 3 for z in STATE_ZONES})
+    # Where each object and zone is relative to the gripper: what a policy has to aim by.
+    sizes.update({f"{n}_rel": 3 for n in [*STATE_OBJECTS, *STATE_ZONES]})
+    out, i = {}, 0
+    for key, size in sizes.items():
+        out[key] = slice(i, i + size)
+        i += size
+    return out
+
+
+def state_slots() -> list[list[int]]:
+    """The state's entities for an object-centric policy (``PolicyConfig(slots=...)``): one row of
+    state indices per catalogue object (its pose, then its position relative to the gripper) and
+    per zone (position, relative position, then -1: padding that reads as 0)."""
+    lay = state_layout()
+
+    def entries(key: str) -> list[int]:
+        return list(range(lay[key].start, lay[key].stop))
+
+    rows = [entries(f"{n}_pose") + entries(f"{n}_rel") for n in STATE_OBJECTS]
+    for z in STATE_ZONES:
+        row = entries(f"{z}_pos") + entries(f"{z}_rel")
+        rows.append(row + [-1] * (len(rows[0]) - len(row)))
+    return rows
 
 
 class TabletopEnv(gym.Env):
@@ -89,7 +125,6 @@ class TabletopEnv(gym.Env):
         self.task_pool = [t for t in self.suite.tasks if split == "all" or t.split == split]
 
         self.object_names = list(self.suite.objects)
-        self.zone_names = list(self.suite.zones)
         self.model = mujoco.MjModel.from_xml_string(scene_xml(self.object_names, self.suite.zones))
         self.data = mujoco.MjData(self.model)
         self._ids(self.model)
@@ -97,7 +132,7 @@ class TabletopEnv(gym.Env):
         self.model.geom_rgba[self.model.geom_bodyid == mocap_body, 3] = 0.0  # hide the mocap markers
         self._home = self._settle_robot()
 
-        self.state_layout = self._state_layout()
+        self.state_layout = dict(state_layout())  # a copy: the cached one is shared
         n_state = max(s.stop for s in self.state_layout.values())
         obs_spaces: dict[str, spaces.Space] = {"instruction": instruction_space()}
         if "state" in obs_mode:
@@ -135,7 +170,12 @@ class TabletopEnv(gym.Env):
         self._finger_qpos = [
             m.jnt_qposadr[name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"robot0:{s}_gripper_finger_joint")] for s in "lr"
         ]
-        self._obj_body_ids = np.array([self._body[n] for n in self.object_names])
+        # The state's zone rows: the suite's zones in their place, the others zeros.
+        self._zone_rows = np.array([i for i, z in enumerate(STATE_ZONES) if z in self.suite.zones], dtype=int)
+        self._zones = np.zeros((len(STATE_ZONES), 3))
+        for i in self._zone_rows:
+            self._zones[i] = [*self.zone_xy(STATE_ZONES[i]), TABLE_TOP]
+        self._table_rows = self._table_bodies = np.zeros(0, dtype=int)
 
     def _settle_robot(self) -> dict[str, np.ndarray]:
         """Move the arm to its home pose above the table once; every reset restores this state."""
@@ -199,57 +239,33 @@ class TabletopEnv(gym.Env):
 
     # ---- observation ----------------------------------------------------------------------
 
-    def _state_layout(self) -> dict[str, slice]:
-        """One layout for every suite: each catalogue object and each zone of the family has its
-        place, so that one policy can read every suite (as the paper's policies, trained on the
-        four LIBERO suites together). An object or zone absent from the episode reads as zeros."""
-        sizes = {"grip_pos": 3, "grip_quat": 4, "grip_vel": 3, "finger_width": 1}
-        sizes.update({f"{n}_pose": 7 for n in STATE_OBJECTS})
-        sizes.update({f"{n}_on": 1 for n in STATE_BUTTONS})
-        sizes.update({f"{z}_pos": 3 for z in STATE_ZONES})
-        # Where each object and zone is relative to the gripper: what a policy has to aim by.
-        sizes.update({f"{n}_rel": 3 for n in [*STATE_OBJECTS, *STATE_ZONES]})
-        out, i = {}, 0
-        for key, size in sizes.items():
-            out[key] = slice(i, i + size)
-            i += size
-        return out
-
     def state_slots(self) -> list[list[int]]:
-        """The state's entities for an object-centric policy: one row of state indices per catalogue
-        object (its pose, then its position relative to the gripper) and per zone (position, relative
-        position, then -1: padding that reads as 0)."""
-        lay = self.state_layout
-
-        def entries(key: str) -> list[int]:
-            return list(range(lay[key].start, lay[key].stop))
-
-        rows = [entries(f"{n}_pose") + entries(f"{n}_rel") for n in STATE_OBJECTS]
-        for z in STATE_ZONES:
-            row = entries(f"{z}_pos") + entries(f"{z}_rel")
-            rows.append(row + [-1] * (len(rows[0]) - len(row)))
-        return rows
+        """The state's entities for an object-centric policy: see :func:`state_slots`."""
+        return state_slots()
 
     def _state(self) -> np.ndarray:
         d = self.data
         grip = d.site_xpos[self._grip_site]
         vel = (grip - self._prev_grip) / (N_SUBSTEPS * self.model.opt.timestep)
-        on_table = self.layout.xy if self.layout else {}
+        rows, bodies = self._table_rows, self._table_bodies  # the objects on the table this episode
         pose = np.zeros((len(STATE_OBJECTS), 7))
+        pose[rows, :3], pose[rows, 3:] = d.xpos[bodies], d.xquat[bodies]
         rel = np.zeros((len(STATE_OBJECTS), 3))
-        for i, n in enumerate(STATE_OBJECTS):
-            if n in on_table:
-                body = self._body[n]
-                pose[i] = [*d.xpos[body], *d.xquat[body]]
-                rel[i] = d.xpos[body] - grip
+        rel[rows] = d.xpos[bodies] - grip
         buttons = [float(self._buttons_on.get(n, False)) for n in STATE_BUTTONS]
-        zones = np.zeros((len(STATE_ZONES), 3))
         zone_rel = np.zeros((len(STATE_ZONES), 3))
-        for i, z in enumerate(STATE_ZONES):
-            if z in self.suite.zones:
-                zones[i] = [*self.zone_xy(z), TABLE_TOP]
-                zone_rel[i] = zones[i] - grip
-        parts = [grip, d.xquat[self._gripper_body], vel, [self.finger_width()], pose, buttons, zones, rel, zone_rel]
+        zone_rel[self._zone_rows] = self._zones[self._zone_rows] - grip
+        parts = [
+            grip,
+            d.xquat[self._gripper_body],
+            vel,
+            [self.finger_width()],
+            pose,
+            buttons,
+            self._zones,
+            rel,
+            zone_rel,
+        ]
         return np.concatenate([np.asarray(p, dtype=np.float64).ravel() for p in parts]).astype(np.float32)
 
     def _image(self) -> np.ndarray:
@@ -303,6 +319,8 @@ class TabletopEnv(gym.Env):
         else:
             rng = self.np_random
         self.layout = sample_layout(self.task, rng)
+        self._table_rows = np.array([i for i, n in enumerate(STATE_OBJECTS) if n in self.layout.xy], dtype=int)
+        self._table_bodies = np.array([self._body[STATE_OBJECTS[i]] for i in self._table_rows], dtype=int)
         self._place(self.layout)
         self._prev_grip = self.grip_pos().copy()
         info = self._info(False)
