@@ -154,8 +154,9 @@ class LanguagePolicy(nn.Module):
         if self.image_encoder is not None:
             parts.append(self.image_encoder(obs["image"]))
         emb, index = self._unique_text(list(obs["instruction"]))
-        scale, shift = self.film(emb)[index].chunk(2, dim=-1)  # per distinct instruction, then spread
-        text = emb[index]
+        # FiLM per distinct instruction, then one gather spreads both over the batch
+        film, text = torch.cat([self.film(emb), emb], dim=-1)[index].split([self.film.out_features, emb.shape[1]], -1)
+        scale, shift = film.chunk(2, dim=-1)
         observed = torch.cat(parts, dim=-1)
         out = [observed * (1 + scale) + shift, text]
         if self.pointer is not None:

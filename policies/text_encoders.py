@@ -107,6 +107,7 @@ class MiniLMEncoder(nn.Module):
         self._cache: dict[str, torch.Tensor] = {}
 
     @torch.no_grad()
+    @torch.autocast("cpu", enabled=False)  # cached: always full precision, whatever the caller's autocast
     def _encode_new(self, texts: list[str]) -> torch.Tensor:
         batch = self.tokenizer(texts, padding=True, truncation=True, max_length=self.max_length, return_tensors="pt")
         hidden = self.model(**batch).last_hidden_state

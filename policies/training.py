@@ -40,32 +40,48 @@ class TrainConfig:
     # that MCSI sees as many samples per step as plain BC for the same compute.
     mcsi_draws: int = 0
     teacher: str = "grammar"
+    # Matrix products in bfloat16 (autocast; weights, optimizer and loss stay float32): about 1.5x
+    # the steps per second on a CPU with native bf16 (AMX or AVX512-BF16), where "auto" uses it.
+    precision: str = "auto"  # auto | bf16 | fp32
     seed: int = 0
     log_dir: str | None = None
     log_every: int = 50
 
 
 class EMA:
-    """Exponential moving average of a model's weights (decay warmed up as in common practice)."""
+    """Exponential moving average of a model's trained weights (decay warmed up as in common practice)."""
 
     def __init__(self, model: torch.nn.Module, decay: float):
         self.decay, self.model, self.updates = decay, copy.deepcopy(model).eval(), 0
         # Only the trained weights move; frozen ones (a pretrained text encoder) are copies already.
-        trained = {n for n, p in model.named_parameters() if p.requires_grad}
-        self._names = [n for n, _ in model.named_parameters() if n in trained]
         own = dict(self.model.named_parameters())
-        self._params = [own[n] for n in self._names]
+        trained = [(n, p) for n, p in model.named_parameters() if p.requires_grad]
+        self._sources = [p for _, p in trained]
+        self._params = [own[n] for n, _ in trained]
+        self._buffers = list(zip(self.model.buffers(), model.buffers(), strict=True))
         for p in self.model.parameters():
             p.requires_grad_(False)
 
     @torch.no_grad()
-    def update(self, model: torch.nn.Module) -> None:
+    def update(self) -> None:
+        """Move the average toward the model's current weights; buffers are copied."""
         self.updates += 1
         d = min(self.decay, (1 + self.updates) / (10 + self.updates))
-        source = dict(model.named_parameters())
-        torch._foreach_lerp_(self._params, [source[n].detach() for n in self._names], 1 - d)
-        for e, b in zip(self.model.buffers(), model.buffers(), strict=True):
+        torch._foreach_lerp_(self._params, [p.detach() for p in self._sources], 1 - d)
+        for e, b in self._buffers:
             e.copy_(b)
+
+
+PRECISIONS = ("auto", "bf16", "fp32")
+
+
+def uses_bf16(precision: str) -> bool:
+    """Whether training at ``precision`` runs its matrix products in bfloat16 on this machine."""
+    if precision not in PRECISIONS:
+        raise ValueError(f"unknown precision {precision!r}; valid: {list(PRECISIONS)}")
+    if precision == "auto":
+        return torch.cpu._is_amx_tile_supported() or torch.cpu._is_avx512_bf16_supported()
+    return precision == "bf16"
 
 
 def cosine_with_warmup(step: int, warmup: int, total: int) -> float:
@@ -99,6 +115,7 @@ def train_bc(
     """Train ``policy`` on ``demos`` (a file, several, or a dataset); returns the EMA policy (in eval
     mode) and the loss history."""
     cfg = config or TrainConfig()
+    bf16 = uses_bf16(cfg.precision)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     keys = policy.obs_keys
@@ -124,9 +141,8 @@ def train_bc(
     n = len(data)
     null = policy.null_instruction
 
-    opt = torch.optim.AdamW(
-        [p for p in policy.parameters() if p.requires_grad], lr=cfg.lr, weight_decay=cfg.weight_decay, fused=True
-    )
+    trained = [p for p in policy.parameters() if p.requires_grad]
+    opt = torch.optim.AdamW(trained, lr=cfg.lr, weight_decay=cfg.weight_decay, fused=True)
     sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda s: cosine_with_warmup(s, cfg.warmup, cfg.steps))
     ema = EMA(policy, cfg.ema)
     writer = None
@@ -166,13 +182,14 @@ def train_bc(
                 rows = torch.as_tensor(b).repeat_interleave(k)
             obs = {key: obs_all[key][rows] for key in keys}
             obs["instruction"] = texts
-            loss = policy.loss(obs, actions_all[rows]).view(-1, k).mean(1).mean()
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+                loss = policy.loss(obs, actions_all[rows]).float().view(-1, k).mean(1).mean()
             opt.zero_grad(set_to_none=True)
             loss.backward()
-            torch.nn.utils.clip_grad_norm_(policy.parameters(), cfg.grad_clip)
+            torch.nn.utils.clip_grad_norm_(trained, cfg.grad_clip)
             opt.step()
             sched.step()
-            ema.update(policy)
+            ema.update()
             if step % cfg.log_every == 0 or step == cfg.steps - 1:
                 row = {
                     "step": step,

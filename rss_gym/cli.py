@@ -9,6 +9,8 @@ from pathlib import Path
 
 import click
 
+from rss_gym import __version__
+
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 
@@ -19,8 +21,53 @@ def _suites(value: str) -> list[str]:
     return [suite(n).name for n in names]  # validates each name
 
 
-@click.group()
-def main() -> None:
+class _Commands(click.Group):
+    """Errors of the library reach the user as one line (``--debug`` or ``RSS_GYM_DEBUG=1``: the traceback)."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except (click.ClickException, click.exceptions.Exit, click.Abort):
+            raise
+        except Exception as e:  # noqa: BLE001 - every error is reported, none swallowed
+            if ctx.params.get("debug") or os.environ.get("RSS_GYM_DEBUG"):
+                raise
+            kind = "" if isinstance(e, (ValueError, FileNotFoundError, KeyError)) else f"{type(e).__name__}: "
+            message = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
+            click.echo(f"error: {kind}{message}", err=True)
+            click.echo("(rerun with --debug for the traceback)", err=True)
+            ctx.exit(1)
+
+
+class _List(click.ParamType):
+    """A comma-separated list, each item converted by ``cast``: ``1,1.5,2``."""
+
+    def __init__(self, cast=str, item: str = "text"):
+        self.cast, self.item, self.name = cast, item, f"comma-separated {item}s"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, list):
+            return value
+        out = []
+        for item in (v.strip() for v in str(value).split(",")):
+            if not item:
+                continue
+            try:
+                out.append(self.cast(item))
+            except ValueError:
+                self.fail(f"{item!r} in {value!r} is not a {self.item}", param, ctx)
+        if not out:
+            self.fail(f"{value!r} names nothing", param, ctx)
+        return out
+
+
+COUNT = click.IntRange(min=1)
+
+
+@click.group(cls=_Commands)
+@click.version_option(__version__, prog_name="rss-gym")
+@click.option("--debug", is_flag=True, help="show the full traceback of an error")
+def main(debug: bool) -> None:
     """rss-gym: language robustness of language-conditioned robot policies."""
 
 
@@ -29,23 +76,24 @@ def main() -> None:
 @click.option(
     "--env", "env_id", default=None, help="instead of --suite: another rss-gym env, e.g. rss_gym/MetaWorldMT10Lang-v0"
 )
-@click.option("--episodes-per-task", default=50, show_default=True, type=int)
+@click.option("--episodes-per-task", default=50, show_default=True, type=COUNT)
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="HDF5 file to write")
-@click.option("--tasks", default=None, help="comma-separated task indices (default: all)")
+@click.option(
+    "--tasks", default=None, type=_List(int, "task index"), help="comma-separated task indices (default: all)"
+)
 @click.option("--noise", default=0.1, show_default=True, type=float, help="expert action noise")
 @click.option("--obs-mode", default="state", show_default=True, type=click.Choice(["state", "pixels", "state+pixels"]))
-@click.option("--image-size", default=128, show_default=True, type=int)
+@click.option("--image-size", default=128, show_default=True, type=COUNT)
 @click.option("--seed", default=0, show_default=True, type=int)
-@click.option("--workers", default=None, type=int, help="processes (default: one per core)")
+@click.option("--workers", default=None, type=COUNT, help="processes (default: one per core)")
 def collect(suite_name, env_id, episodes_per_task, out, tasks, noise, obs_mode, image_size, seed, workers) -> None:
     """Collect scripted-expert demonstrations into a robomimic-layout HDF5 file."""
     from rss_gym.demos import collect_demos
 
     if (suite_name is None) == (env_id is None):
         raise click.UsageError("give --suite or --env")
-    task_list = [int(t) for t in tasks.split(",")] if tasks else None
     summary = collect_demos(
-        suite_name, out, episodes_per_task, task_list, noise, seed, obs_mode, image_size, workers, env_id=env_id
+        suite_name, out, episodes_per_task, tasks, noise, seed, obs_mode, image_size, workers, env_id=env_id
     )
     click.echo(json.dumps(summary))
     click.echo(f"wrote {summary['demos']} demos to {out}")
@@ -53,12 +101,12 @@ def collect(suite_name, env_id, episodes_per_task, out, tasks, noise, obs_mode, 
 
 @main.command()
 @click.option("--suites", "suite_names", default="all", show_default=True, help="comma-separated suites or 'all'")
-@click.option("--episodes", default=50, show_default=True, type=int, help="episodes per task")
+@click.option("--episodes", default=50, show_default=True, type=COUNT, help="episodes per task")
 @click.option(
     "--env", "env_ids", multiple=True, help="another rss-gym env with an expert (then --suites defaults to none)"
 )
 @click.option("--out", default=None, type=click.Path(dir_okay=False), help="also write the table here")
-@click.option("--workers", default=None, type=int)
+@click.option("--workers", default=None, type=COUNT)
 def experts(suite_names, episodes, env_ids, out, workers) -> None:
     """Measure each scripted expert's success per task and print a markdown table."""
     from rss_gym.expert_success import expert_success, success_table
@@ -78,9 +126,9 @@ def experts(suite_names, episodes, env_ids, out, workers) -> None:
 @main.command()
 @click.option("--out", default="runs/demo", show_default=True, type=click.Path(file_okay=False))
 @click.option("--suites", "suite_names", default="all", show_default=True)
-@click.option("--tasks-per-suite", default=3, show_default=True, type=int)
-@click.option("--size", default=384, show_default=True, type=int, help="video frame size (pixels)")
-@click.option("--workers", default=None, type=int)
+@click.option("--tasks-per-suite", default=3, show_default=True, type=COUNT)
+@click.option("--size", default=384, show_default=True, type=COUNT, help="video frame size (pixels)")
+@click.option("--workers", default=None, type=COUNT)
 def demo(out, suite_names, tasks_per_suite, size, workers) -> None:
     """Run each suite's expert on a few tasks; write one captioned video per suite."""
     from rss_gym.demos.rollout import EpisodeJob, run_expert_episode, run_many
@@ -177,7 +225,7 @@ def perturb(text, all_, names, params, suite_name, seed, markdown) -> None:
 @click.option(
     "--teacher", "teacher_name", default="grammar", show_default=True, help="grammar, grammar-eval, file, http"
 )
-@click.option("-k", "k", default=16, show_default=True, type=int, help="paraphrases per instruction")
+@click.option("-k", "k", default=16, show_default=True, type=COUNT, help="paraphrases per instruction")
 @click.option("--variant", default="multi", show_default=True, help="multi, r0, r1, r2, r3 or r4")
 @click.option("--out", required=True, type=click.Path(dir_okay=False))
 @click.option("--seed", default=0, show_default=True, type=int)
@@ -224,7 +272,7 @@ def paraphrase(suite_name, teacher_name, k, variant, out, seed, path, base_url, 
 @click.option("--resume", is_flag=True, help="finish an interrupted run (same config), losing and repeating nothing")
 @click.option("--backend", default="local", show_default=True, type=click.Choice(["local", "ray"]))
 @click.option("--address", default=None, help="Ray cluster address (default: start a local one)")
-@click.option("--workers", default=None, type=int, help="local processes (default: one per core)")
+@click.option("--workers", default=None, type=COUNT, help="local processes (default: one per core)")
 def benchmark(preset, config_path, name, runs, resume, backend, address, workers) -> None:
     """Collect demos, train base and MCSI policies, evaluate {base, +RAS, +MCSI, +RAS & MCSI}, report."""
     from rss_gym.benchmark import load_config, run_benchmark
@@ -249,18 +297,24 @@ def _csv(value: str, cast=str) -> list:
     show_default=True,
     help="column labels (Origin, M2, R1, ...) or specs",
 )
-@click.option("--gammas", default="1.0,1.5", show_default=True, help="steering coefficients (1.0: unsteered)")
-@click.option("--episodes", default=5, show_default=True, type=int, help="episodes per task and cell")
-@click.option("--flow-steps", default=None, type=int, help="denoising steps for a flow policy")
+@click.option(
+    "--gammas",
+    default="1.0,1.5",
+    show_default=True,
+    type=_List(float, "number"),
+    help="steering coefficients (1.0: unsteered)",
+)
+@click.option("--episodes", default=5, show_default=True, type=COUNT, help="episodes per task and cell")
+@click.option("--flow-steps", default=None, type=COUNT, help="denoising steps for a flow policy")
 @click.option(
     "--out", required=True, type=click.Path(file_okay=False), help="run directory for results.jsonl and report.md"
 )
 @click.option("--seed", default=0, show_default=True, type=int)
-@click.option("--batch", default=10, show_default=True, type=int, help="episodes in lockstep per policy call")
+@click.option("--batch", default=10, show_default=True, type=COUNT, help="episodes in lockstep per policy call")
 @click.option("--resume", is_flag=True)
 @click.option("--backend", default="local", show_default=True, type=click.Choice(["local", "ray"]))
 @click.option("--address", default=None)
-@click.option("--workers", default=None, type=int)
+@click.option("--workers", default=None, type=COUNT)
 def eval_(
     source,
     suite_names,
@@ -288,7 +342,7 @@ def eval_(
     if ":" not in source or Path(source).is_dir():
         source = str(Path(source.removeprefix("ckpt:")).resolve())
     load_actor(source)  # fail here, with its message, rather than in every worker
-    labels, gamma_list = _csv(perturbations), _csv(gammas, float)
+    labels, gamma_list = _csv(perturbations), gammas
     units = eval_units(source, _suites(suite_names), labels, gamma_list, episodes, seed, batch, flow_steps)
     run_dir = Path(out)
     run_dir.mkdir(parents=True, exist_ok=True)

@@ -1,3 +1,5 @@
+import warnings
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -108,3 +110,14 @@ def test_wrapped_envs_run_under_instruction_noise_and_async_vectors():
             obs, _, _, _, info = envs.step(envs.action_space.sample())
     finally:
         envs.close()
+
+
+@pytest.mark.parametrize("env_id", ["rss_gym/FetchPushLang-v0", "rss_gym/FrankaKitchenLang-v0"])
+def test_composed_envs_declare_render_modes_and_render(env_id):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # gym.make warns when the class does not declare the mode
+        env = gym.make(env_id, render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.ndim == 3 and frame.shape[2] == 3 and frame.std() > 0
+    env.close()

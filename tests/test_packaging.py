@@ -52,3 +52,21 @@ def test_console_script_runs():
     exe = Path(sys.executable).parent / "rss-gym"
     out = subprocess.run([str(exe), "--help"], capture_output=True, text=True)
     assert out.returncode == 0 and "collect" in out.stdout and "demo" in out.stdout
+
+
+def test_wheel_carries_license_and_type_marker(wheel):
+    names = zipfile.ZipFile(wheel).namelist()
+    for package in ("rss_gym", "rss_gym/wrappers", "rss_gym/policies"):
+        assert f"{package}/py.typed" in names
+    assert any(n.endswith(".dist-info/licenses/LICENSE") for n in names)
+    metadata = next(n for n in names if n.endswith(".dist-info/METADATA"))
+    import rss_gym
+
+    assert f"Version: {rss_gym.__version__}" in zipfile.ZipFile(wheel).read(metadata).decode()
+
+
+def test_python_m_and_version_flag():
+    import rss_gym
+
+    out = subprocess.run([sys.executable, "-m", "rss_gym", "--version"], capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout.strip() == f"rss-gym, version {rss_gym.__version__}"

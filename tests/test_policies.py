@@ -301,3 +301,26 @@ def test_the_pointer_hands_the_head_the_entries_of_the_entities_in_the_scene():
     assert policy(real).mean.shape == (1, 4) and policy.pointer.out_dim == 40
     with pytest.raises(ValueError, match="same number of entries"):
         SlotPointer([[0, 1], [2]], query_dim=8)
+
+
+def test_bf16_training_learns_like_fp32_and_keeps_the_text_cache_in_full_precision(demos):
+    from rss_gym.policies.text_encoders import MiniLMEncoder
+    from rss_gym.policies.training import uses_bf16
+
+    with pytest.raises(ValueError, match="unknown precision 'half'.*'bf16'"):
+        uses_bf16("half")
+    assert uses_bf16("bf16") and not uses_bf16("fp32")
+    losses = {}
+    for precision in ("fp32", "bf16"):
+        torch.manual_seed(0)
+        policy = build_policy(PolicyConfig(head="gaussian", state_dim=184, hidden=64, text_encoder="minilm"))
+        _, history = train_bc(
+            policy, demos, TrainConfig(steps=300, batch_size=128, warmup=10, precision=precision), progress=False
+        )
+        losses[precision] = (history[0]["loss"], history[-1]["loss"])
+        # embeddings cached while training under autocast are the float32 ones
+        cached = policy.text._cache["put the red cube on the plate"]
+        assert cached.dtype == torch.float32
+        assert torch.equal(cached, MiniLMEncoder()._encode_new(["put the red cube on the plate"])[0])
+    assert losses["bf16"][1] < losses["bf16"][0] - 1.0  # it learns
+    assert abs(losses["bf16"][1] - losses["fp32"][1]) < 0.25 * abs(losses["fp32"][0] - losses["fp32"][1])

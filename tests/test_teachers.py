@@ -109,6 +109,18 @@ def test_http_teacher_gives_up_with_a_clear_error(tmp_path):
         with pytest.raises(TeacherError, match="no usable rewrites.*attempt 3"):
             t.paraphrases("press the button", 2)
         assert len(srv.requests) == 3
+    for status in (401, 404):  # a bad key or model: asking again cannot help
+        with _ChatServer([(status, "no")] * 5) as srv:
+            t = OpenAITeacher(srv.url, "m", cache_dir=tmp_path, backoff=0.0, retries=3)
+            with pytest.raises(TeacherError, match=f"HTTP {status}"):
+                t.paraphrases("press the button", 2)
+            assert len(srv.requests) == 1
+    with _ChatServer([(429, "slow down"), (503, "busy"), (200, '["push the button down"]')]) as srv:
+        t = OpenAITeacher(srv.url, "m", cache_dir=tmp_path, backoff=0.0, retries=3)
+        assert t.paraphrases("press the button", 1) == ["push the button down"]
+        assert len(srv.requests) == 3
+    with pytest.raises(ValueError, match="needs a base_url"):
+        OpenAITeacher(None, "m")
     dead = OpenAITeacher("http://127.0.0.1:9/v1", "m", cache_dir=tmp_path, backoff=0.0, retries=1, timeout=1)
     with pytest.raises(TeacherError, match="URLError"):
         dead.paraphrases("press the button", 1)

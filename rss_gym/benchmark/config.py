@@ -44,8 +44,32 @@ def _merge(base: dict, over: dict, where: str = "") -> dict:
         if isinstance(base[key], dict) and isinstance(value, dict):
             out[key] = _merge(base[key], value, f"{where}{key}.")
         else:
+            _check_kind(where + key, base[key], value)
             out[key] = copy.deepcopy(value)
     return out
+
+
+def _check_kind(key: str, default: Any, value: Any) -> None:
+    """A value must be of its default's kind (a number for a number, a list for a list...);
+    ``null`` switches off what may be off (an experiment, the demo cache)."""
+    if value is None or default is None:
+        if value is None and isinstance(default, (bool, int, float, list)):
+            raise ValueError(f"config key {key!r} cannot be null (default: {default!r})")
+        return
+    if isinstance(default, bool):
+        ok, kind = isinstance(value, bool), "true or false"
+    elif isinstance(default, (int, float)):
+        ok, kind = isinstance(value, (int, float)) and not isinstance(value, bool), "a number"
+        if ok and isinstance(default, int) and not isinstance(value, int) and not float(value).is_integer():
+            ok, kind = False, "a whole number"
+    elif isinstance(default, list):
+        ok, kind = isinstance(value, list), "a list"
+    elif isinstance(default, dict):
+        ok, kind = isinstance(value, dict), "a mapping (or null to switch it off)"
+    else:
+        ok, kind = isinstance(value, str), "a string"
+    if not ok:
+        raise ValueError(f"config key {key!r} must be {kind}, got {value!r} (default: {default!r})")
 
 
 def perturbation_spec(label: str) -> str:

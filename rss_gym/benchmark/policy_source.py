@@ -43,7 +43,12 @@ def load_actor(source: str) -> Actor:
         raise ValueError(
             f"unknown policy source {source!r}; give a checkpoint directory, sb3:FILE.zip or module:function"
         )
-    obj = getattr(importlib.import_module(module), attr)
+    try:
+        obj = getattr(importlib.import_module(module), attr)
+    except ImportError as e:
+        raise ValueError(f"cannot import {module!r} for the policy {source!r}: {e}") from None
+    except AttributeError:
+        raise ValueError(f"module {module!r} has no {attr!r} (the policy {source!r})") from None
     if not isinstance(obj, torch.nn.Module) and callable(obj) and _takes_no_arguments(obj):
         obj = obj()  # a factory
     if not callable(obj):
@@ -108,7 +113,15 @@ class SB3Actor(Actor):
     def __init__(self, path: str):
         from rss_gym.wrappers.sb3 import InstructionEncoder
 
+        if not Path(path).is_file() and Path(path + ".zip").is_file():
+            path += ".zip"  # as stable-baselines3's load
+        if not Path(path).is_file():
+            raise FileNotFoundError(f"no stable-baselines3 model file {path}")
+        if not zipfile.is_zipfile(path):
+            raise ValueError(f"{path} is no stable-baselines3 model (not a zip archive)")
         with zipfile.ZipFile(path) as z:
+            if "data" not in z.namelist():
+                raise ValueError(f"{path} is no stable-baselines3 model (its archive has no 'data' entry)")
             data = json.loads(z.read("data"))
         module = data.get("policy_class", {}).get("__module__", "")
         algo = next((a for a in SB3_ALGOS if f".{a}." in module), "ppo")  # common.policies: PPO / A2C

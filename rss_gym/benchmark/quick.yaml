@@ -21,7 +21,7 @@ policy:                    # base and MCSI are each ONE policy trained on all th
   pointer: true            # attention from the instruction over the state's objects and zones
 
 train:
-  steps: 5000              # optimizer steps per policy
+  steps: 7000              # optimizer steps per policy
   batch_size: 1024         # samples per step (plain BC); large batches learn far more per second here
   lr: 3.0e-3               # peak learning rate (warmup, then cosine decay)
   mcsi_k: 4                # MCSI: neighbourhood size, the instruction and K - 1 paraphrases (grammar teacher, train partition)

@@ -544,7 +544,12 @@ def write_report(run_dir: str | Path) -> Path:
     from rss_gym.benchmark.plots import plot_all
 
     run_dir = Path(run_dir)
-    rows = read_rows(run_dir / "results.jsonl")
+    results = run_dir / "results.jsonl"
+    if not results.is_file():
+        raise FileNotFoundError(f"{results} not found: no results to report (is {run_dir} a run directory?)")
+    rows = read_rows(results)
+    if not rows:
+        raise ValueError(f"{results} holds no episodes yet: nothing to report")
     meta_path = run_dir / "run.json"
     meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
     histories = {}

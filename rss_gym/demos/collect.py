@@ -12,7 +12,7 @@ from rss_gym.demos.hdf5 import write_demos
 from rss_gym.demos.rollout import DEMO_INIT_OFFSET, Episode, EpisodeJob, run_expert_episode, run_many
 from rss_gym.tasks import suite as get_suite
 
-MAX_ROUNDS = 5
+MAX_ROUNDS = 10  # rounds of replacing failed attempts by the next initial states
 
 
 def task_count(env_id: str) -> int:

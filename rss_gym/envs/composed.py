@@ -18,7 +18,7 @@ class ComposedEnv(gym.Env):
     def __init__(self, chain: gym.Env, core: gym.Env):
         self.chain, self.core = chain, core
         self.observation_space, self.action_space = chain.observation_space, chain.action_space
-        self.metadata = dict(getattr(core, "metadata", {}))
+        self.metadata = {**type(self).metadata, **getattr(core, "metadata", {})}
         self.render_mode = getattr(core, "render_mode", None)
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):

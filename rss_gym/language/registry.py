@@ -121,6 +121,20 @@ def format_spec(name: str, params: dict[str, Any] | None = None) -> str:
     return name + ":" + ",".join(f"{k}={v}" for k, v in sorted(params.items()))
 
 
+def _typed(name: str, key: str, value: Any, default: Any) -> Any:
+    """``value`` as its default's kind: ``mask:p=abc`` is an error here, not a crash later."""
+    if isinstance(default, str):
+        return str(value)  # "token=3" parses as a number
+    if isinstance(default, bool) and not isinstance(value, bool):
+        raise ValueError(f"{name}: {key} must be true or false, got {value!r}")
+    if isinstance(default, (int, float)) and not isinstance(default, bool):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{name}: {key} must be a number, got {value!r}")
+        if isinstance(default, int) and not isinstance(value, int):
+            raise ValueError(f"{name}: {key} must be a whole number, got {value!r}")
+    return value
+
+
 def resolve(spec: str, params: dict[str, Any] | None = None) -> list[tuple[Perturbation, dict[str, Any]]]:
     """The perturbations of a spec, each with its parameters (``params`` go to a single one)."""
     steps = parse_spec(spec)
@@ -131,11 +145,13 @@ def resolve(spec: str, params: dict[str, Any] | None = None) -> list[tuple[Pertu
     out = []
     for name, p in steps:
         entry = PERTURBATIONS[name]
-        accepted = set(inspect.signature(entry.fn).parameters) - {"text", "rng", "context"}
+        signature = inspect.signature(entry.fn).parameters
+        accepted = set(signature) - {"text", "rng", "context"}
         unknown = set(p) - accepted
         if unknown:
             raise ValueError(f"{name} takes no parameter {sorted(unknown)}; its parameters: {sorted(accepted)}")
-        out.append((entry, {**entry.defaults, **p}))
+        given = {k: _typed(name, k, v, entry.defaults.get(k, signature[k].default)) for k, v in p.items()}
+        out.append((entry, {**entry.defaults, **given}))
     return out
 
 

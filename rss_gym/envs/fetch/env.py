@@ -83,6 +83,8 @@ class FetchLangEnv(ComposedEnv):
     episode ends there. ``task`` fixes the region (index or name); by default each reset draws one.
     """
 
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}  # gymnasium-robotics Fetch's
+
     def __init__(self, base: str, task: int | str | None = None, keep_goal: bool = False, **kwargs):
         if base not in BASES:
             raise ValueError(f"unknown Fetch env {base!r}; valid: {list(BASES)}")

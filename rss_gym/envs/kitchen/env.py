@@ -64,6 +64,8 @@ class KitchenLangEnv(ComposedEnv):
     """``rss_gym/FrankaKitchenLang-v0``: observation ``{"observation", "instruction"}``; success is the
     named subtask done (the others are distractors in the same scene). ``task``: index or name."""
 
+    metadata = {"render_modes": ["human", "rgb_array", "depth_array"], "render_fps": 12}  # FrankaKitchen-v1's
+
     def __init__(self, task: int | str | None = None, **kwargs):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

@@ -18,6 +18,8 @@ def make_teacher(name: str, **kwargs) -> Teacher:
     if name == "grammar-eval":
         return GrammarTeacher("eval")
     if name == "file":
+        if not kwargs.get("path"):
+            raise ValueError("the file teacher needs a path (--path) to its JSON or YAML table")
         return FileTeacher(kwargs["path"])
     if name == "http":
         return OpenAITeacher(**kwargs)

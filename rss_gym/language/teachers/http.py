@@ -71,6 +71,12 @@ class OpenAITeacher:
         temperature: float = 0.7,
         cache_dir: str | Path | None = None,
     ):
+        for name, value in (("base_url", base_url), ("model", model)):
+            if not value:
+                raise ValueError(
+                    f"the http teacher needs a {name} (--{name.replace('_', '-')}), e.g. "
+                    + ("http://127.0.0.1:8000/v1" if name == "base_url" else "gpt-4o-mini")
+                )
         self.base_url, self.model = base_url.rstrip("/"), model
         self.api_key_env, self.timeout, self.retries, self.backoff = api_key_env, timeout, retries, backoff
         self.temperature = temperature
@@ -114,6 +120,13 @@ class OpenAITeacher:
                 answer = self._post(body)
                 rewrites = parse_rewrites(answer["choices"][0]["message"]["content"], instruction, k)
                 break
+            except urllib.error.HTTPError as e:
+                errors.append(f"attempt {attempt + 1}: HTTP {e.code} {e.reason}")
+                if e.code != 429 and e.code < 500:  # a bad key, model or URL: asking again cannot help
+                    raise TeacherError(
+                        f"{self.base_url} refused the request for {instruction!r}: HTTP {e.code} {e.reason}"
+                    ) from None
+                time.sleep(self.backoff * 2**attempt)
             except (urllib.error.URLError, TimeoutError, OSError, ValueError, KeyError, IndexError) as e:
                 errors.append(f"attempt {attempt + 1}: {type(e).__name__}: {e}")
                 time.sleep(self.backoff * 2**attempt)

@@ -1,0 +1,6 @@
+"""``python -m rss_gym``: the ``rss-gym`` command."""
+
+from rss_gym.cli import main
+
+if __name__ == "__main__":
+    main()

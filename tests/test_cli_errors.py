@@ -1,0 +1,81 @@
+"""Every user error of the CLI is a short message naming the value, a non-zero exit, no traceback."""
+
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from rss_gym.cli import main
+
+
+def run(args, env=None):
+    result = CliRunner(env=env).invoke(main, args)
+    return result.exit_code, result.stderr
+
+
+def test_the_suite_error_is_one_line(tmp_path):
+    code, err = run(["experts", "--suites", "kitchen"])
+    assert code == 1
+    assert err.splitlines()[0].startswith("error: unknown suite 'kitchen'") and "valid" in err
+    assert "Traceback (" not in err and len(err.splitlines()) <= 2
+
+
+CASES = [
+    (["perturb", "put the bowl on the plate", "--name", "mask", "--param", "p=abc"], "p must be a number, got 'abc'"),
+    (["paraphrase", "--suite", "goal", "--teacher", "http", "--out", "{tmp}/p.json"], "needs a base_url (--base-url)"),
+    (["paraphrase", "--suite", "goal", "--teacher", "file", "--out", "{tmp}/p.json"], "needs a path (--path)"),
+    (["collect", "--suite", "goal", "--tasks", "a,b", "--out", "{tmp}/d.hdf5"], "'a' in 'a,b' is not a task index"),
+    (["eval", "--policy", "x:y", "--gammas", "1,x", "--out", "{tmp}/e"], "'x' in '1,x' is not a number"),
+    (
+        ["eval", "--policy", "sb3:/nonexistent.zip", "--out", "{tmp}/e"],
+        "no stable-baselines3 model file /nonexistent.zip",
+    ),
+    (["eval", "--policy", "sb3:{tmp}/fake.zip", "--out", "{tmp}/e"], "is no stable-baselines3 model"),
+    (["eval", "--policy", "mypkg.nope:make", "--out", "{tmp}/e"], "cannot import 'mypkg.nope'"),
+    (["eval", "--policy", "json:nope", "--out", "{tmp}/e"], "module 'json' has no 'nope'"),
+    (["eval", "--policy", "{tmp}", "--out", "{tmp}/e"], "no rss-gym checkpoint (no config.json)"),
+    (["collect", "--suite", "goal", "--episodes-per-task", "0", "--out", "{tmp}/d.hdf5"], "0 is not in the range x>=1"),
+    (["eval", "--policy", "x:y", "--episodes", "0", "--out", "{tmp}/e"], "0 is not in the range x>=1"),
+    (["paraphrase", "--suite", "goal", "-k", "0", "--out", "{tmp}/p.json"], "0 is not in the range x>=1"),
+    (["benchmark", "--config", "{tmp}/bad.yaml"], "config key 'eval.gamma' must be a number, got 'fast'"),
+    (["benchmark", "--config", "{tmp}/typo.yaml"], "unknown config key 'eval.gama'"),
+    (["report", "{tmp}"], "results.jsonl not found"),
+]
+
+
+@pytest.mark.parametrize(("args", "message"), CASES, ids=[" ".join(a[:3]) for a, _ in CASES])
+def test_user_errors_are_short_messages(tmp_path, args, message):
+    (tmp_path / "bad.yaml").write_text("eval: {gamma: fast}\n")
+    (tmp_path / "typo.yaml").write_text("eval: {gama: 2.0}\n")
+    (tmp_path / "fake.zip").write_text("not a zip")
+    code, err = run([a.replace("{tmp}", str(tmp_path)) for a in args])
+    assert code != 0, err
+    assert message in err, err
+    assert "Traceback (most recent call last)" not in err
+    # click's own usage errors add a usage line and a hint; ours are one line and a hint
+    assert len([line for line in err.splitlines() if line.strip()]) <= 4, err
+    assert not (tmp_path / "d.hdf5").exists(), "a refused collect must not write a file"
+
+
+def test_debug_shows_the_traceback_and_the_console_script_exits_non_zero(tmp_path):
+    exe = Path(sys.executable).parent / "rss-gym"
+    out = subprocess.run([str(exe), "report", str(tmp_path)], capture_output=True, text=True)
+    assert out.returncode == 1 and out.stderr.startswith("error: ") and "Traceback (" not in out.stderr
+    assert len(out.stderr.splitlines()) == 2
+    out = subprocess.run([str(exe), "--debug", "report", str(tmp_path)], capture_output=True, text=True)
+    assert out.returncode == 1 and "Traceback" in out.stderr and "FileNotFoundError" in out.stderr
+    env = {**os.environ, "RSS_GYM_DEBUG": "1"}
+    out = subprocess.run([str(exe), "report", str(tmp_path)], capture_output=True, text=True, env=env)
+    assert "Traceback" in out.stderr
+
+
+def test_the_sb3_error_is_not_a_zipfile_traceback(tmp_path):
+    path = tmp_path / "model.zip"
+    with zipfile.ZipFile(path, "w") as z:
+        z.writestr("other", "x")
+    code, err = run(["eval", "--policy", f"sb3:{path}", "--out", str(tmp_path / "e")])
+    assert code == 1 and "Traceback (" not in err and f"{path} is no stable-baselines3 model" in err
