@@ -39,7 +39,7 @@ class Args:
 
 def make_env(args: Args, seed_offset: int = 0, null_prob: float | None = None):
     return InstructionEncoding(
-        gym.make(args.env_id),
+        gym.make(args.env_id, reward_type=args.reward_type),
         args.encoding,
         null_prob=args.null_prob if null_prob is None else null_prob,
         seed=args.seed + seed_offset,

@@ -136,7 +136,11 @@ def train_bc(
     obs_all = {k: torch.as_tensor(np.concatenate([d.obs[k] for d in data.demos])) for k in keys}
     if "state" in obs_all:
         obs_all["state"] = obs_all["state"].float()
-    instr_all = [d.instruction for d in data.demos for _ in range(len(d.actions))]
+    distinct = list(dict.fromkeys(d.instruction for d in data.demos))
+    instr_index = np.concatenate([[distinct.index(d.instruction)] * len(d.actions) for d in data.demos])
+    table = [hoods(t) for t in distinct] if hoods is not None else []  # each instruction's K points
+    if any(len(points) != cfg.mcsi_k for points in table):
+        raise ValueError(f"every MCSI neighbourhood needs {cfg.mcsi_k} points; the teacher gave fewer")
     actions_all = torch.stack([data[i]["actions"] for i in range(len(data))])
     n = len(data)
     null = policy.null_instruction
@@ -166,19 +170,20 @@ def train_bc(
     try:
         for step in bar:
             b = rng.integers(n, size=cfg.batch_size)
-            instructions = [instr_all[i] for i in b]
+            which = instr_index[b]
             drop = rng.random(cfg.batch_size) < cfg.cond_dropout
             if hoods is None:
-                texts = [null if dr else t for t, dr in zip(instructions, drop, strict=True)]
+                texts = [null if dr else distinct[i] for i, dr in zip(which, drop, strict=True)]
                 rows = torch.as_tensor(b)
                 k = 1
             else:  # Expected Semantic Loss: each sample under k points of its neighbourhood
                 k = cfg.mcsi_draws or cfg.mcsi_k
-                texts = []
-                for t, dr in zip(instructions, drop, strict=True):
-                    hood = hoods(t)
-                    points = hood if k == len(hood) else [hood[j] for j in rng.choice(len(hood), k, replace=False)]
-                    texts += [null] * k if dr else points
+                # k distinct points of the K per sample, drawn for the whole batch at once (all K: in order)
+                if k == cfg.mcsi_k:
+                    points = np.broadcast_to(np.arange(k), (cfg.batch_size, k))
+                else:
+                    points = np.argsort(rng.random((cfg.batch_size, cfg.mcsi_k)), axis=1)[:, :k]
+                texts = [null if dr else table[i][j] for i, dr, js in zip(which, drop, points, strict=True) for j in js]
                 rows = torch.as_tensor(b).repeat_interleave(k)
             obs = {key: obs_all[key][rows] for key in keys}
             obs["instruction"] = texts

@@ -309,6 +309,14 @@ def _csv(value: str, cast=str) -> list:
 @click.option(
     "--out", required=True, type=click.Path(file_okay=False), help="run directory for results.jsonl and report.md"
 )
+@click.option(
+    "--rewrites",
+    default=None,
+    help="where R0-R4 and Multi come from: a rewrite table file (FileTeacher format), 'handwritten' "
+    "(the packaged Goal table), or an OpenAI-compatible URL (with --rewrites-model); default: the grammar",
+)
+@click.option("--rewrites-model", default=None, help="the model of a --rewrites URL")
+@click.option("--rewrites-key-env", default="OPENAI_API_KEY", show_default=True, help="env var of its API key")
 @click.option("--seed", default=0, show_default=True, type=int)
 @click.option("--batch", default=10, show_default=True, type=COUNT, help="episodes in lockstep per policy call")
 @click.option("--resume", is_flag=True)
@@ -323,6 +331,9 @@ def eval_(
     episodes,
     flow_steps,
     out,
+    rewrites,
+    rewrites_model,
+    rewrites_key_env,
     seed,
     batch,
     resume,
@@ -343,7 +354,10 @@ def eval_(
         source = str(Path(source.removeprefix("ckpt:")).resolve())
     load_actor(source)  # fail here, with its message, rather than in every worker
     labels, gamma_list = _csv(perturbations), gammas
-    units = eval_units(source, _suites(suite_names), labels, gamma_list, episodes, seed, batch, flow_steps)
+    rewrite = _rewrite_source(rewrites, rewrites_model, rewrites_key_env)
+    units = eval_units(
+        source, _suites(suite_names), labels, gamma_list, episodes, seed, batch, flow_steps, rewrites=rewrite
+    )
     run_dir = Path(out)
     run_dir.mkdir(parents=True, exist_ok=True)
     results_path = run_dir / "results.jsonl"
@@ -354,7 +368,8 @@ def eval_(
         "name": run_dir.name, "preset": "eval", "seed": seed, "gamma": steered[0] if steered else 1.0,
         "policy": source, "columns": {"destructive": [x for x in labels if x not in OBFUSCATED_LABELS],
                                       "obfuscated": [x for x in labels if x in OBFUSCATED_LABELS]},
-        "config": {"suites": suite_names, "perturbations": labels, "gammas": gamma_list, "episodes": episodes},
+        "config": {"suites": suite_names, "perturbations": labels, "gammas": gamma_list, "episodes": episodes,
+                   "rewrites": None if rewrite is None else {rewrite[0]: rewrite[1]}},
         "versions": versions(), "command": sys.argv,
     }  # fmt: skip
     (run_dir / "run.json").write_text(json.dumps(meta, indent=2) + "\n")
@@ -362,6 +377,30 @@ def eval_(
         summary = execute(units, log, backend=backend, workers=workers, address=address)
     click.echo(json.dumps(summary))
     click.echo(f"report: {write_report(run_dir)}")
+
+
+def _rewrite_source(value: str | None, model: str | None, key_env: str) -> tuple[str, dict | None] | None:
+    """``--rewrites`` as (source name, its definition) for ``eval_units``."""
+    from rss_gym.language.rewrite_sources import GRAMMAR, PACKAGED
+
+    if value is None or value == GRAMMAR:
+        return None
+    if value in PACKAGED:
+        return value, None
+    if value.startswith(("http://", "https://")):
+        if not model:
+            raise click.UsageError("--rewrites with a URL needs --rewrites-model")
+        return "http", {"http": {"base_url": value, "model": model, "api_key_env": key_env}}
+    path = Path(value)
+    if not path.is_file():
+        raise click.BadParameter(
+            f"no rewrite table file {value}; give a file, {list(PACKAGED)} or an http(s):// URL",
+            param_hint="--rewrites",
+        )
+    name = "".join(c if c.isalnum() or c in "_-" else "-" for c in path.stem) or "file"
+    if name == GRAMMAR or name in PACKAGED:
+        name = f"file-{name}"  # a user's file is never taken for a built-in source
+    return name, {"file": str(path.resolve())}
 
 
 @main.command()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import string
+import unicodedata
 from typing import Any
 
 import numpy as np
@@ -38,11 +39,18 @@ def instruction_space(max_length: int = INSTRUCTION_MAX_LENGTH) -> InstructionTe
     return InstructionText(max_length)
 
 
+def sanitize(text: str, charset: str = INSTRUCTION_CHARSET, max_length: int = INSTRUCTION_MAX_LENGTH) -> str:
+    """``text`` as an instruction: folded to ASCII ("plaît" -> "plait"), whitespace collapsed, cut to
+    the charset and to ``max_length``. The one folding of every path (envs, perturbations, teachers)."""
+    text = unicodedata.normalize("NFKD", str(text))
+    allowed = set(charset)
+    out = " ".join("".join(c if c in allowed else (" " if c.isspace() else "") for c in text).split())
+    return out[:max_length].rstrip() if len(out) > max_length else out
+
+
 def sanitize_instruction(text: str, space: spaces.Text) -> str:
-    """``text`` with characters outside the space's charset dropped and cut to its max length."""
-    allowed = space.character_set
-    kept = "".join(c for c in text if c in allowed)
-    return kept[: space.max_length]
+    """``text`` folded into ``space`` (its charset and max length): see :func:`sanitize`."""
+    return sanitize(text, "".join(sorted(space.character_set)), space.max_length)
 
 
 class _SharedTextView:

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+import rss_gym
 from rss_gym.benchmark import load_config
 from rss_gym.benchmark.plan import build_units, policy_jobs
 from rss_gym.benchmark.results import ResultsLog, read_rows
@@ -96,18 +97,25 @@ def test_plan_shares_episodes_between_experiments_and_is_deterministic():
         "gamma": 2 * 2 * 10,
         "flow_steps": 2 * 10,
         "ood": 4 * 2,
+        "teacher": 2 * 3 * 2 * 10,  # sources x methods x perturbations x tasks (the grammar's R1: Table 2's)
+        "mcsi_teachers": 2 * 10,  # teachers x tasks
     }
+    assert set(membership["goal/base/gamma1/r1/task0/init0"]) == {"obfuscated", "teacher"}
+    handwritten = [u for u in units if any("source=handwritten" in e.spec for e in u.episodes)]
+    assert handwritten and all(set(u.rewrites) == {"handwritten"} for u in handwritten)
+    assert all(not u.rewrites for u in units if u not in handwritten)  # a table only where it is drawn on
     jobs = {j.name: j for j in policy_jobs(config)}
     # the main tables' base and MCSI policies are each one policy for all the suites
     assert jobs["base"].suite == jobs["mcsi"].suite == "all" and jobs["base"].trains_on == ("goal",)
     assert all(u.source.endswith("/all/" + u.policy) for u in units if u.policy in ("base", "mcsi"))
     assert jobs["ood-base"].split == "train" and jobs["ood-base-10"].init_from == "ood-base"
     assert jobs["ood-mcsi-10"].split == "heldout" and jobs["ood-mcsi-10"].training == "mcsi"
+    assert jobs["mcsi-handwritten"].teacher == "handwritten" and jobs["mcsi-handwritten"].suite == "goal"
 
 
 def test_tiny_benchmark_writes_rows_report_plots_and_video(tiny_run):
     rows = read_rows(tiny_run / "results.jsonl")
-    assert len(rows) == len({r["key"] for r in rows}) == 168
+    assert len(rows) == len({r["key"] for r in rows}) == 168 + 90 + 20  # + the teacher tables' own episodes
     assert all(set(r) >= ROW_FIELDS for r in rows)
     assert all(r["error"] is None for r in rows)
     assert {r["method"] for r in rows} == {"base", "+RAS", "+MCSI", "+RAS & MCSI"}
@@ -126,6 +134,12 @@ def test_tiny_benchmark_writes_rows_report_plots_and_video(tiny_run):
     for heading in ("Origin", "M4", "R1", "10-steps", "+RAS & MCSI"):
         assert heading in report
     assert "- Null instruction: token: a dedicated learned token" in report  # the run's convention, stated
+    assert "## Table 5" in report and "### Source `handwritten`" in report and "| Drift `handwritten` |" in report
+    assert "`grammar` -> `handwritten`" in report  # the Findings line per method
+    assert "## Table 6" in report and "| grammar |" in report and "| handwritten |" in report
+    teacher_rows = [r for r in rows if "teacher" in r["experiments"] and "source=handwritten" in r["perturbation_spec"]]
+    table = yaml.safe_load((Path(rss_gym.__file__).parent / "language/rewrites/goal_handwritten.yaml").read_text())
+    assert all(r["instruction"] in table[r["instruction_original"]][r["perturbation"].lower()] for r in teacher_rows)
     assert "- **M4** (Each word replaced by" in report and "removes or changes what the task is" in report
     assert "Half-width of the pooled 95% interval of each method's difference from base: +RAS ±" in report
     assert (tiny_run / "plots" / "training_loss.png").stat().st_size > 5_000  # every trained policy's loss
@@ -155,7 +169,7 @@ def test_kill_9_then_resume_equals_an_uninterrupted_run(tiny_run, tmp_path):
         time.sleep(0.1)
     assert workers and not any(Path(f"/proc/{w}").exists() for w in workers), "pool workers outlived the driver"
     partial = read_rows(results)
-    assert 30 <= len(partial) < 168, "the kill should land mid-evaluation"
+    assert 30 <= len(partial) < 278, "the kill should land mid-evaluation"
     # without --resume the run refuses to touch the directory; with another config it refuses too
     again = cli("benchmark", "--config", str(TINY), "--name", "killed", "--runs", str(tmp_path))
     assert again.wait() != 0 and b"--resume" in again.stdout.read()
@@ -165,7 +179,7 @@ def test_kill_9_then_resume_equals_an_uninterrupted_run(tiny_run, tmp_path):
     assert other.wait() != 0 and b"another config" in other.stdout.read()
     finish(cli("benchmark", "--config", str(TINY), "--name", "killed", "--runs", str(tmp_path), "--resume"))
     lines = results.read_text().splitlines()
-    assert len(lines) == 168  # nothing duplicated
+    assert len(lines) == 168 + 90 + 20  # nothing duplicated
     resumed = read_rows(results)
     assert comparable(resumed) == comparable(read_rows(tiny_run / "results.jsonl"))
     assert comparable([r for r in resumed if r["key"] in {q["key"] for q in partial}]) == comparable(partial)
@@ -337,6 +351,11 @@ def test_the_full_preset_plans_the_papers_protocol():
     assert len(table1) == 4 * 10 * 4 * 10 * 50  # suites x perturbations (Swap too) x methods x tasks x 50 episodes
     assert {e.init_state for e in eps} == set(range(50))
     assert len({e.key for e in eps}) == len(eps)
+    # Table 6: one MCSI policy per teacher, each on R1-R4 from both sources
+    table6 = [e for u in units for e in u.episodes if "mcsi_teachers" in u.experiments[e.key]]
+    assert len(table6) == 2 * 2 * 4 * 10 * 50 and {e.policy for e in table6} == {"mcsi-grammar", "mcsi-handwritten"}
+    table5 = [e for u in units for e in u.episodes if "teacher" in u.experiments[e.key]]
+    assert len(table5) == 2 * 3 * 4 * 10 * 50
 
 
 def test_a_policy_trains_to_the_same_weights_whatever_ran_before(tmp_path):

@@ -27,6 +27,18 @@ def test_language_conditioned_on_a_box_env():
         LanguageConditioned(gym.make("CartPole-v1"), instruction=3)
 
 
+def test_non_ascii_text_is_folded_the_same_on_every_path():
+    from rss_gym.language import perturb
+    from rss_gym.language.teachers.http import parse_rewrites
+
+    text = "Pose le cube sur l'assiette, s'il te plaît, au café"
+    folded = "Pose le cube sur l'assiette, s'il te plait, au cafe"
+    env = LanguageConditioned(gym.make("CartPole-v1"), instruction=text)
+    assert env.reset(seed=0)[0]["instruction"] == folded
+    assert perturb("origin", text, seed=0) == folded
+    assert parse_rewrites(f'["{text}"]', "put it on the plate", 1) == [folded]
+
+
 @pytest.mark.parametrize("base", FETCH)
 def test_fetch_lang_envs_pass_the_checker_and_hide_the_goal(base):
     env = gym.make(f"rss_gym/{base}Lang-v0")

@@ -89,3 +89,21 @@ def test_sb3_steering_gamma_one_and_minilm_encoding():
     with ResidualSteering(model, gamma=1.0) as steered:
         same, _ = steered.predict(obs, deterministic=True)
     np.testing.assert_allclose(same, plain)
+
+
+@pytest.mark.parametrize("reward_type", ["sparse", "dense"])
+def test_the_sb3_example_trains_on_the_reward_type_it_is_given(reward_type):
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).parents[1] / "examples" / "train_sb3.py"
+    spec = importlib.util.spec_from_file_location("train_sb3_example", path)
+    example = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = example  # dataclasses look their module up there
+    spec.loader.exec_module(example)
+    env = example.make_env(example.Args(reward_type=reward_type))
+    env.reset(seed=0)
+    _, reward, *_ = env.step(env.action_space.sample())
+    assert env.unwrapped.core.reward_type == reward_type
+    assert (reward in (0.0, -1.0)) == (reward_type == "sparse")  # a dense reward is minus a distance

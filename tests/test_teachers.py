@@ -1,5 +1,6 @@
 import json
 import threading
+import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
@@ -63,7 +64,8 @@ class _ChatServer:
             def do_POST(self):
                 body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
                 outer.requests.append({"path": self.path, "body": body, "auth": self.headers.get("Authorization")})
-                status, content = outer.answers.pop(0) if outer.answers else (200, '["fallback rewrite"]')
+                status, content, *delay = outer.answers.pop(0) if outer.answers else (200, '["fallback rewrite"]')
+                time.sleep(delay[0] if delay else 0.0)  # a slow server
                 payload = json.dumps({"choices": [{"message": {"role": "assistant", "content": content}}]}).encode()
                 self.send_response(status)
                 self.send_header("Content-Type", "application/json")
@@ -121,6 +123,10 @@ def test_http_teacher_gives_up_with_a_clear_error(tmp_path):
         assert len(srv.requests) == 3
     with pytest.raises(ValueError, match="needs a base_url"):
         OpenAITeacher(None, "m")
+    with _ChatServer([(200, '["too late"]', 2.0), (200, '["hit the button"]')]) as srv:
+        t = OpenAITeacher(srv.url, "m", cache_dir=tmp_path, backoff=0.0, retries=2, timeout=0.5)
+        assert t.paraphrases("press the button", 1, seed=9) == ["hit the button"]  # the slow answer timed out
+        assert len(srv.requests) == 2
     dead = OpenAITeacher("http://127.0.0.1:9/v1", "m", cache_dir=tmp_path, backoff=0.0, retries=1, timeout=1)
     with pytest.raises(TeacherError, match="URLError"):
         dead.paraphrases("press the button", 1)

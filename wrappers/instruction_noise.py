@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -21,7 +22,9 @@ class InstructionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
     observation space's charset and max length. ``info`` gets ``"instruction_original"`` and
     ``"perturbation"``. The task's intent, the scene's distractors and the other tasks'
     instructions (``alternatives``, for ``swap``), when the env reports them in ``info`` at reset,
-    inform the rewrites. An out-of-distribution entry (``"heldout"``) makes the env
+    inform the rewrites; ``rewrites`` are the tables of rewrite sources by name, for the
+    ``rewrite`` perturbation (``"rewrite:source=mine,variant=r2"``; see
+    :mod:`rss_gym.language.rewrite_sources`). An out-of-distribution entry (``"heldout"``) makes the env
     sample its held-out tasks.
 
     >>> import gymnasium as gym, rss_gym
@@ -40,12 +43,16 @@ class InstructionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
         *,
         per: str | None = None,
         key: str = "instruction",
+        rewrites: Mapping[str, Mapping[str, Mapping[str, Sequence[str]]]] | None = None,
         **params: Any,
     ):
-        gym.utils.RecordConstructorArgs.__init__(self, name=name, seed=seed, per=per, key=key, **params)
+        gym.utils.RecordConstructorArgs.__init__(
+            self, name=name, seed=seed, per=per, key=key, rewrites=rewrites, **params
+        )
         gym.Wrapper.__init__(self, env)
         self.steps = resolve(name, params)  # validates the name and the parameters
         self.name, self.params, self.key = name, params, key
+        self.rewrites = dict(rewrites or {})
         declared = "step" if any(e.draw == "step" for e, _ in self.steps) else "episode"
         if per not in (None, "episode", "step"):
             raise ValueError(f"unknown per {per!r}; valid: 'episode', 'step'")
@@ -69,6 +76,7 @@ class InstructionNoise(gym.Wrapper, gym.utils.RecordConstructorArgs):
             seed=self._rng,
             charset=self.text_space.characters,
             max_length=self.text_space.max_length,
+            rewrites=self.rewrites,
             **self._context,
             **self.params,
         )

@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import copy
+import re
 from pathlib import Path
 from typing import Any
 
 import yaml
+
+from rss_gym.language.rewrite_sources import rewrite_source, rewrite_table
+from rss_gym.tasks import suite, tasks
 
 PRESETS = ("quick", "full")
 
@@ -30,6 +34,9 @@ PERTURBATION_LABELS = {
 }
 TRAININGS = ("plain", "mcsi")
 OBFUSCATED_LABELS = ("R0", "R1", "R2", "R3", "R4")  # Table 2; the other labels belong to Table 1
+# The columns a rewrite source other than the grammar provides, and their variants in its table.
+REWRITE_VARIANTS = {"Multi": "multi", **{label: label.lower() for label in OBFUSCATED_LABELS}}
+METHODS = ("base", "+RAS", "+MCSI", "+RAS & MCSI")
 
 
 def _preset(name: str) -> dict[str, Any]:
@@ -41,7 +48,9 @@ def _merge(base: dict, over: dict, where: str = "") -> dict:
     for key, value in over.items():
         if key not in base:
             raise ValueError(f"unknown config key {where + key!r}; valid keys here: {sorted(base)}")
-        if isinstance(base[key], dict) and isinstance(value, dict):
+        if isinstance(base[key], dict) and not base[key] and isinstance(value, dict):
+            out[key] = {**copy.deepcopy(base[key]), **copy.deepcopy(value)}  # an open mapping (rewrites)
+        elif isinstance(base[key], dict) and isinstance(value, dict):
             out[key] = _merge(base[key], value, f"{where}{key}.")
         else:
             _check_kind(where + key, base[key], value)
@@ -141,6 +150,15 @@ def validate(config: dict[str, Any]) -> None:
         bad = [t for t in ex["gamma"]["trainings"] if t not in TRAININGS]
         if bad:
             raise ValueError(f"unknown experiments.gamma.trainings {bad}; valid: {list(TRAININGS)}")
+    if ex.get("teacher"):
+        _validate_sources(config, ex["teacher"], ex["teacher"]["sources"], "teacher")
+        bad = [m for m in ex["teacher"]["methods"] if m not in METHODS]
+        if bad:
+            raise ValueError(f"unknown experiments.teacher.methods {bad}; valid: {list(METHODS)}")
+    if ex.get("mcsi_teachers"):
+        m = ex["mcsi_teachers"]
+        _validate_sources(config, m, m["sources"], "mcsi_teachers")
+        _validate_sources(config, m, m["teachers"], "mcsi_teachers", as_teachers=True)
     if ex.get("ood"):
         heldout = [t for t in tasks(ex["ood"]["suite"]) if t.split == "heldout"]
         if not heldout:
@@ -148,3 +166,25 @@ def validate(config: dict[str, Any]) -> None:
     workers = config.get("workers")
     if workers is not None and int(workers) < 1:
         raise ValueError(f"workers must be >= 1 or null, got {workers}")
+
+
+def _validate_sources(
+    config: dict[str, Any], experiment: dict, names: list, where: str, as_teachers: bool = False
+) -> None:
+    """An experiment's rewrite sources exist and, for a file, cover its suite's tasks (read now; an
+    endpoint is asked later, once, before any episode)."""
+    key = "teachers" if as_teachers else "sources"
+    name = suite(experiment["suite"]).name
+    bad = [p for p in experiment["perturbations"] if p not in REWRITE_VARIANTS]
+    if bad:
+        raise ValueError(f"experiments.{where}.perturbations {bad}: a rewrite source gives {list(REWRITE_VARIANTS)}")
+    if not names:
+        raise ValueError(f"experiments.{where}.{key} is empty; give at least one")
+    defined = config.get("rewrites") or {}
+    variants = ["multi"] if as_teachers else [REWRITE_VARIANTS[p] for p in experiment["perturbations"]]
+    for source_name in names:
+        if not re.fullmatch(r"[A-Za-z0-9_-]+", str(source_name)):
+            raise ValueError(f"rewrite source name {source_name!r}: use letters, digits, '_' and '-'")
+        source = rewrite_source(source_name, defined.get(source_name))
+        if source.kind == "file":
+            rewrite_table(source, [x.instruction for x in tasks(name)], variants)

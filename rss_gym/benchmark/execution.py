@@ -47,7 +47,7 @@ def run_unit(unit: Unit) -> list[dict]:
         with torch.random.fork_rng():
             torch.manual_seed(zlib.crc32(unit.id.encode()))
             specs = [e.spec_for_env() for e in unit.episodes]
-            results = run_episodes(act, specs, num_envs=len(specs), pool=pool)
+            results = run_episodes(act, specs, num_envs=len(specs), pool=pool, rewrites=unit.rewrites)
     finally:
         torch.set_num_threads(threads)
     return [episode_row(unit, e, r) for e, r in zip(unit.episodes, results, strict=True)]

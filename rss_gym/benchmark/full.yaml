@@ -14,6 +14,14 @@ eval:
 experiments:
   obfuscated:
     episodes_per_task: 50
+  teacher:
+    episodes_per_task: 50
+  mcsi_teachers:           # Table 6: one MCSI policy per teacher (on the suite's own demos, its train
+    suite: goal            # partition / multi paraphrases), all evaluated on the same R1-R4 cells
+    teachers: [grammar, handwritten]
+    sources: [grammar, handwritten]
+    perturbations: [R1, R2, R3, R4]
+    episodes_per_task: 50
   ood:                     # Table 4: train without the held-out tasks, adapt on a few of their demos
     suite: goal
     adapt_steps: [10, 100, 1000]

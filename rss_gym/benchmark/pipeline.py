@@ -24,6 +24,7 @@ from rss_gym.benchmark.config import PERTURBATION_LABELS
 from rss_gym.benchmark.execution import execute
 from rss_gym.benchmark.plan import PolicyJob, build_units, find_job, policy_jobs
 from rss_gym.benchmark.results import ResultsLog, read_rows
+from rss_gym.language.rewrite_sources import GRAMMAR, rewrite_source, source_teacher
 
 PACKAGES = ("rss-gym", "torch", "mujoco", "gymnasium", "gymnasium-robotics", "numpy", "stable-baselines3", "ray")
 
@@ -133,8 +134,11 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: di
         warmup=min(200, max(1, job.steps // 10)),
         seed=int(config["seed"]),
     )
+    teacher = None
+    if mcsi and job.teacher != GRAMMAR:
+        teacher = source_teacher(rewrite_source(job.teacher, (config.get("rewrites") or {}).get(job.teacher)))
     start = time.perf_counter()
-    policy, history = train_bc(policy, data, cfg, progress=progress)
+    policy, history = train_bc(policy, data, cfg, teacher=teacher, progress=progress)
     meta = {
         "job": asdict(job),
         "train": asdict(cfg),

@@ -10,11 +10,13 @@ so a resumed run re-runs an unfinished unit with exactly the batch it had.
 from __future__ import annotations
 
 from collections import defaultdict
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
-from rss_gym.benchmark.config import OBFUSCATED_LABELS, perturbation_spec
+from rss_gym.benchmark.config import OBFUSCATED_LABELS, REWRITE_VARIANTS, perturbation_spec
 from rss_gym.evaluation.rollouts import EpisodeSpec, episode_seed
+from rss_gym.language.registry import parse_spec
+from rss_gym.language.rewrite_sources import GRAMMAR, rewrite_source, rewrite_table
 from rss_gym.tasks import suite as get_suite
 from rss_gym.tasks import tasks as get_tasks
 
@@ -41,6 +43,7 @@ class PolicyJob:
     max_per_task: int | None = None
     adapt_steps: int | None = None
     demo_suites: tuple[str, ...] = ()  # the suites whose demonstrations it trains on (default: its own)
+    teacher: str = GRAMMAR  # MCSI: the rewrite source whose paraphrases make the neighbourhoods
 
     @property
     def trains_on(self) -> tuple[str, ...]:
@@ -82,6 +85,7 @@ class Unit:
     flow_steps: int | None
     episodes: tuple[Episode, ...]
     experiments: dict[str, tuple[str, ...]] = field(default_factory=dict)  # episode key -> experiments
+    rewrites: dict[str, dict] = field(default_factory=dict)  # rewrite tables its episodes draw on, by source
 
     def method(self) -> str:
         steered = self.gamma != 1.0
@@ -126,6 +130,10 @@ def policy_jobs(config: dict[str, Any]) -> list[PolicyJob]:
         add(PolicyJob(SHARED, _name(training), head, training, steps, demo_suites=shared))
     if ex.get("flow_steps"):
         add(PolicyJob(get_suite(ex["flow_steps"]["suite"]).name, "flow", "flow", "plain", steps))
+    if ex.get("mcsi_teachers"):
+        m = ex["mcsi_teachers"]
+        for teacher in m["teachers"]:
+            add(PolicyJob(get_suite(m["suite"]).name, f"mcsi-{teacher}", head, "mcsi", steps, teacher=teacher))
     if ex.get("ood"):
         s = get_suite(ex["ood"]["suite"]).name
         for training in ("plain", "mcsi"):
@@ -166,11 +174,11 @@ def build_units(config: dict[str, Any], policy_dir: str) -> list[Unit]:
     ]  # fmt: skip
     wanted: dict[Episode, set[str]] = defaultdict(set)
 
-    def add(experiment, suite, labels, policies, episodes, tasks=None, flow_steps=None):
+    def add(experiment, suite, labels, policies, episodes, tasks=None, flow_steps=None, source=GRAMMAR):
         s = get_suite(suite)
         task_ids = [t.index for t in get_tasks(s.name)] if tasks is None else tasks
         for label in labels:
-            spec = perturbation_spec(label)
+            spec = rewrite_spec(label, source)
             for policy, g in policies:
                 for t in task_ids:
                     for k in range(episodes):
@@ -197,6 +205,24 @@ def build_units(config: dict[str, Any], policy_dir: str) -> list[Unit]:
         f = ex["flow_steps"]
         for n in f["steps"]:
             add("flow_steps", f["suite"], destructive, [("flow", gamma)], eps_default, flow_steps=int(n))
+    if ex.get("teacher"):
+        t = ex["teacher"]
+        policies = [(p, g) for p, g in method_policies(gamma) if method_label(p, g) in t["methods"]]
+        for source in t["sources"]:
+            add(
+                "teacher",
+                t["suite"],
+                t["perturbations"],
+                policies,
+                int(t.get("episodes_per_task", eps_default)),
+                source=source,
+            )
+    if ex.get("mcsi_teachers"):
+        m = ex["mcsi_teachers"]
+        policies = [(f"mcsi-{teacher}", 1.0) for teacher in m["teachers"]]
+        for source in m["sources"]:
+            episodes = int(m.get("episodes_per_task", eps_default))
+            add("mcsi_teachers", m["suite"], m["perturbations"], policies, episodes, source=source)
     if ex.get("ood"):
         o = ex["ood"]
         heldout = [t.index for t in get_tasks(o["suite"]) if t.split == "heldout"]
@@ -205,6 +231,7 @@ def build_units(config: dict[str, Any], policy_dir: str) -> list[Unit]:
         ]
         add("ood", o["suite"], ["Origin"], policies, int(o["episodes_per_task"]), tasks=heldout)
 
+    tables = rewrite_tables(config, wanted)
     jobs = {(j.suite, j.name): j for j in policy_jobs(config)}
     groups: dict[tuple, list[Episode]] = defaultdict(list)
     for ep in wanted:
@@ -228,7 +255,52 @@ def build_units(config: dict[str, Any], policy_dir: str) -> list[Unit]:
             gamma=g,
             flow_steps=fs,
         )
-    return units
+    return [with_tables(u, tables) for u in units]
+
+
+def method_label(policy: str, gamma: float) -> str:
+    """The method a shared policy (``base`` or ``mcsi``) at ``gamma`` stands for in the tables."""
+    steered = gamma != 1.0
+    if policy == "mcsi":
+        return "+RAS & MCSI" if steered else "+MCSI"
+    return "+RAS" if steered else "base"
+
+
+def rewrite_spec(label: str, source: str = GRAMMAR) -> str:
+    """The perturbation spec of a column under a rewrite source: the grammar's own perturbation, or
+    ``rewrite:source=<name>,variant=<r0..r4|multi>`` for R0-R4 and Multi from another source."""
+    if source == GRAMMAR or label not in REWRITE_VARIANTS:
+        return perturbation_spec(label)
+    return f"rewrite:source={source},variant={REWRITE_VARIANTS[label]}"
+
+
+def _source_of(spec: str) -> str | None:
+    from_spec = dict(parse_spec(spec))
+    return (from_spec.get("rewrite") or {}).get("source")
+
+
+def rewrite_tables(config: dict[str, Any], episodes) -> dict[str, dict]:
+    """The tables of the rewrite sources ``episodes`` draw on (not the grammar), materialized now:
+    before any episode runs, a missing instruction or variant is an error naming it."""
+    needed: dict[str, dict[str, set]] = defaultdict(lambda: defaultdict(set))
+    for ep in episodes:
+        name = _source_of(ep.spec)
+        if name and name != GRAMMAR:
+            variant = dict(parse_spec(ep.spec))["rewrite"]["variant"]
+            needed[name][get_tasks(ep.suite)[ep.task].instruction].add(variant)
+    defined = config.get("rewrites") or {}
+    out = {}
+    for name, by_instruction in needed.items():
+        source = rewrite_source(name, defined.get(name))
+        variants = sorted({v for vs in by_instruction.values() for v in vs})
+        out[name] = rewrite_table(source, sorted(by_instruction), variants)
+    return out
+
+
+def with_tables(unit: Unit, tables: dict[str, dict]) -> Unit:
+    """``unit`` carrying the rewrite tables its episodes draw on (and only those)."""
+    names = sorted({n for e in unit.episodes if (n := _source_of(e.spec)) and n != GRAMMAR})
+    return replace(unit, rewrites={n: tables[n] for n in names}) if names else unit
 
 
 def eval_units(
@@ -241,12 +313,17 @@ def eval_units(
     batch: int = 10,
     flow_steps: int | None = None,
     name: str = "policy",
+    rewrites: tuple[str, Any] | None = None,
 ) -> list[Unit]:
     """Units evaluating any policy ``source`` (see ``policy_source``) on suites x perturbations x gammas.
 
     Episodes land in the report's tables by their labels: Table 1's columns under "destructive",
     R0-R4 under "obfuscated", and every gamma under "gamma" when more than one steered gamma is given.
+    ``rewrites`` = (name, spec) of a rewrite source (see ``rewrite_sources``): R0-R4 and Multi then
+    come from it rather than from the grammar.
     """
+    rewrite_from = GRAMMAR if rewrites is None else rewrites[0]
+    config = {"rewrites": {} if rewrites is None or rewrites[1] is None else {rewrites[0]: rewrites[1]}}
     obfuscated = set(OBFUSCATED_LABELS)
     steered = [g for g in gammas if g != 1.0]
     main = steered[0] if steered else None
@@ -256,7 +333,7 @@ def eval_units(
         for g in gammas:
             eps, experiments = [], {}
             for label in labels:
-                spec = perturbation_spec(label)
+                spec = rewrite_spec(label, rewrite_from)
                 for t in get_tasks(s.name):
                     for k in range(episodes_per_task):
                         seed_k = episode_seed(s.name, t.index, k, spec, seed)
@@ -281,4 +358,5 @@ def eval_units(
                 gamma=float(g),
                 flow_steps=flow_steps,
             )
-    return units
+    tables = rewrite_tables(config, [e for u in units for e in u.episodes])
+    return [with_tables(u, tables) for u in units]

@@ -34,6 +34,12 @@ eval:
   gamma: 1.5               # the steering coefficient of +RAS and +RAS & MCSI
   batch: 10                # episodes run in lockstep per work unit (one policy call per step)
 
+# Rewrite sources beyond the built-in ones (`grammar`: the grammar's eval partition; `handwritten`:
+# the packaged hand-written table of the Goal suite), by name, for the teacher experiment:
+#   mine: {file: my_rewrites.yaml}          # FileTeacher's format: {instruction: {r1: [...], ...}}
+#   llm: {http: {base_url: http://127.0.0.1:8000/v1, model: qwen2.5-7b, api_key_env: OPENAI_API_KEY}}
+rewrites: {}
+
 # Each experiment can be switched off with `name: null`.
 experiments:
   destructive:             # Table 1 and its per-suite tables
@@ -43,6 +49,13 @@ experiments:
     suites: [goal]
     perturbations: [R0, R1, R2, R3, R4]
     episodes_per_task: 5   # 250 per method
+  teacher:                 # Table 5: the same policies under R1-R4 from each rewrite source; Drift
+    suite: goal            # against the first source (the grammar's cells are Table 2's episodes)
+    sources: [grammar, handwritten]
+    perturbations: [R1, R2, R3, R4]
+    methods: [base, +MCSI, +RAS & MCSI]
+    episodes_per_task: 5   # 200 per method and source
+  mcsi_teachers: null      # Table 6: in full.yaml (it trains one MCSI policy per teacher)
   ood: null                # Table 4: in full.yaml (it trains 8 more policies)
   gamma:                   # steering-coefficient ablation, under the destructive perturbations
     suite: goal

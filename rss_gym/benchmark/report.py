@@ -316,6 +316,113 @@ def _gamma_section(rows: list[dict], meta: dict) -> list[str]:
     return lines
 
 
+REWRITE_COLUMNS = ("R0", "R1", "R2", "R3", "R4", "Multi")
+
+
+def source_of(row: dict) -> str:
+    """The rewrite source of an episode: ``grammar`` unless its perturbation is ``rewrite:source=...``."""
+    if str(row.get("perturbation_spec", "")).startswith("rewrite"):
+        return str((row.get("perturbation_params") or {}).get("source", "grammar"))
+    return "grammar"
+
+
+def _teacher_sources(rows: list[dict], meta: dict) -> list[str]:
+    configured = (((meta.get("config") or {}).get("experiments") or {}).get("teacher") or {}).get("sources") or []
+    present = list(dict.fromkeys(source_of(r) for r in rows))
+    return [s for s in configured if s in present] + [s for s in present if s not in configured]
+
+
+def _drift(rows: list[dict], sources: list[str]) -> dict[str, tuple[Tally, ...]]:
+    """Per method, the pooled tally under each source."""
+    by_method = group_by(rows, lambda r: r["method"])
+    return {
+        m: tuple(tally(r for r in by_method[m] if source_of(r) == s) for s in sources)
+        for m in ordered(by_method, METHODS)
+    }
+
+
+def _teacher_section(rows: list[dict], meta: dict) -> list[str]:
+    lines = ["## Table 5: rewrites from different sources (teacher drift)", ""]
+    selected = method_rows(rows, "teacher", meta)
+    if not selected:
+        return lines + (_none_at_main_gamma("teacher") if experiment_rows(rows, "teacher") else _not_run("teacher"))
+    sources = _teacher_sources(selected, meta)
+    columns = ordered((r["perturbation"] for r in selected), REWRITE_COLUMNS)
+    lines += [
+        f"The same policies under {', '.join(columns)} written by each source; steered methods at "
+        f"γ = {format_gamma(main_gamma(selected, meta))}. Drift is the relative change of a method's average "
+        f"against the first source, `{sources[0]}` (the paper: base -10.5%, MCSI -1.3%).",
+        "",
+    ]
+    for source in sources:
+        lines += [f"### Source `{source}`", ""]
+        lines += _methods_table([r for r in selected if source_of(r) == source], columns, lambda r: r["perturbation"])
+    header = ["Method", *(f"`{s}` average" for s in sources), *(f"Drift `{s}`" for s in sources[1:])]
+    lines += ["### Drift", "", "| " + " | ".join(header) + " |", "|---" + "|---:" * (len(header) - 1) + "|"]
+    for method, tallies in _drift(selected, sources).items():
+        cells = [_format_cell(t.rate, t, False, None) for t in tallies]
+        ref = tallies[0].rate
+        for t in tallies[1:]:
+            cells.append("–" if not ref or t.rate is None else f"{_signed(100 * (t.rate / ref - 1))}%")
+        lines.append("| " + " | ".join([method, *cells]) + " |")
+    return [
+        *lines,
+        "",
+        "Averages pool the episodes of the source's columns (equal cells: the mean of the columns).",
+        "",
+    ]
+
+
+def _teacher_findings(rows: list[dict], meta: dict) -> list[str]:
+    """Whether each method's drift differs from base's: the change of its pooled success from the
+    first source to another, minus base's change (95% normal-approximation interval)."""
+    selected = method_rows(rows, "teacher", meta)
+    if not selected:
+        return _not_run("teacher")
+    sources = _teacher_sources(selected, meta)
+    if len(sources) < 2:
+        return [f"- Only one rewrite source (`{sources[0]}`): no drift to compare.", ""]
+    drift = _drift(selected, sources)
+    base = drift.get("base")
+    lines = []
+    for j, source in enumerate(sources[1:], start=1):
+        for method, tallies in drift.items():
+            if method == "base" or base is None:
+                continue
+            parts = (tallies[j], tallies[0], base[j], base[0])
+            if not all(t.n for t in parts):
+                continue
+            change = (parts[0].rate - parts[1].rate) - (parts[2].rate - parts[3].rate)
+            se = math.sqrt(sum(t.rate * (1 - t.rate) / t.n for t in parts))
+            low, high = change - 1.96 * se, change + 1.96 * se
+            verdict = "drifts less than base" if low > 0 else "drifts more than base" if high < 0 else UNCLEAR
+            lines.append(
+                f"- **{method}**, `{sources[0]}` -> `{source}`: {_signed(100 * (parts[0].rate - parts[1].rate))} pp "
+                f"against base's {_signed(100 * (parts[2].rate - parts[3].rate))} pp; difference {_signed(100 * change)} pp, "
+                f"95% CI [{_signed(100 * low)}, {_signed(100 * high)}]: {verdict}."
+            )
+    return [*(lines or ["- No method besides base to compare."]), ""]
+
+
+def _mcsi_teachers_section(rows: list[dict], meta: dict) -> list[str]:
+    lines = ["## Table 6: MCSI trained with different teachers", ""]
+    every = experiment_rows(rows, "mcsi_teachers")
+    if not every:
+        return lines + _not_run("mcsi_teachers")
+    columns = ordered((r["perturbation"] for r in every), REWRITE_COLUMNS)
+    lines += ["One MCSI policy per teacher (the neighbourhoods' paraphrases), unsteered, on the same cells.", ""]
+    for source in _teacher_sources(every, {}):
+        by_teacher = group_by((r for r in every if source_of(r) == source), lambda r: r["policy"].removeprefix("mcsi-"))
+        groups = {t: by_teacher[t] for t in ordered(by_teacher)}
+        lines += [f"### Rewrites from `{source}`", ""]
+        lines += success_table("MCSI teacher", groups, columns, lambda r: r["perturbation"])
+        averages = [_row_values(g, columns, lambda r: r["perturbation"])[0][-1][0] for g in groups.values()]
+        averages = [a for a in averages if a is not None]
+        if len(averages) > 1:
+            lines += [f"Spread of the teachers' averages: {100 * (max(averages) - min(averages)):.1f} pp.", ""]
+    return lines
+
+
 def _flow_groups(rows: list[dict]) -> dict[tuple[str, float], list[dict]]:
     """The episodes of each (method, γ), methods in the paper's order."""
     groups = group_by(rows, lambda r: (r["method"], float(r["gamma"])))
@@ -440,6 +547,7 @@ def _findings_section(rows: list[dict], meta: dict) -> list[str]:
         lines += [*_method_findings(selected, columns, column_of), ""]
         lines += _perturbation_findings(selected, columns, column_of)
 
+    lines += ["### Table 5 (teacher)", "", *_teacher_findings(rows, meta)]
     lines += ["### Steering-coefficient ablation (gamma)", ""]
     every = experiment_rows(rows, "gamma")
     if every:
@@ -535,6 +643,7 @@ def render_report(
     lines = _header(rows, meta, plots, videos) + _errors_section(rows) + _findings_section(rows, meta)
     for experiment in MAIN_EXPERIMENTS:
         lines += _main_section(rows, meta, experiment)
+    lines += _teacher_section(rows, meta) + _mcsi_teachers_section(rows, meta)
     lines += _gamma_section(rows, meta) + _flow_section(rows, meta)
     return "\n".join(lines).rstrip() + "\n"
 

@@ -56,7 +56,7 @@ class EnvPool:
     def __init__(self, obs_mode: str = "state", image_size: int | tuple[int, int] = 128):
         self.obs_mode, self.image_size, self._free, self._all = obs_mode, image_size, {}, []
 
-    def take(self, suite: str, perturbation: str) -> gym.Env:
+    def take(self, suite: str, perturbation: str, rewrites: dict | None = None) -> gym.Env:
         from rss_gym.wrappers import InstructionNoise
 
         free = self._free.setdefault(suite, [])
@@ -65,7 +65,7 @@ class EnvPool:
         else:
             base = gym.make(get_suite(suite).env_id, obs_mode=self.obs_mode, image_size=self.image_size)
             self._all.append(base)
-        return InstructionNoise(base, perturbation)
+        return InstructionNoise(base, perturbation, rewrites=rewrites)
 
     def give_back(self, suite: str, env: gym.Env) -> None:
         self._free.setdefault(suite, []).append(env.env)
@@ -87,6 +87,7 @@ def run_episodes(
     pool: EnvPool | None = None,
     on_result: Callable[[EpisodeSpec, EpisodeResult], None] | None = None,
     progress: bool = False,
+    rewrites: dict | None = None,
 ) -> list[EpisodeResult]:
     """Run ``act`` (a batch of observations -> (N, action_dim) actions) on ``specs``, in order.
 
@@ -94,6 +95,7 @@ def run_episodes(
     depend only on the specs and their order (and on the policy being deterministic given its
     batch), so the same list gives the same results. An exception in an episode's env, or in
     the policy call, ends the episodes it touches with ``error`` set and ``success=False``.
+    ``rewrites`` are rewrite tables by source name, for specs of the ``rewrite`` perturbation.
     Returns one result per spec, in the order of ``specs``.
     """
     own_pool = pool is None
@@ -130,7 +132,7 @@ def run_episodes(
     def start(i: int) -> None:
         while queue:
             index, spec = queue.pop(0)
-            env = pool.take(spec.suite, spec.perturbation)
+            env = pool.take(spec.suite, spec.perturbation, rewrites)
             slots[i] = {"index": index, "spec": spec, "env": env, "steps": 0, "t0": time.perf_counter(), "info": {}}
             try:
                 obs, info = env.reset(seed=spec.seed, options={"task": spec.task, "init_state": spec.init_state})

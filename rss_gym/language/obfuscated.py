@@ -10,8 +10,9 @@ import numpy as np
 
 from rss_gym.language.lexicon import lexicon, tokens
 from rss_gym.language.parser import parse_instruction
-from rss_gym.language.registry import Context, register
+from rss_gym.language.registry import PERTURBATIONS, Context, register
 from rss_gym.language.spans import Words
+from rss_gym.language.teachers.base import VARIANTS
 from rss_gym.tasks.intent import Intent
 from rss_gym.tasks.render import grammar, render_intent, render_object
 
@@ -111,3 +112,23 @@ def r4(text: str, rng: np.random.Generator, context: Context) -> str:
     if tokens(distractor)[:1] != ["the"]:
         distractor = f"the {distractor}"
     return _fill(_pick(rng, lexicon().templates["confusion"]), text, distractor=distractor)
+
+
+@register("rewrite", category="obfuscated", preserves_meaning=True, variant="r1", source="grammar")
+def rewrite(text: str, rng: np.random.Generator, context: Context, variant: str = "r1", source: str = "grammar") -> str:
+    """A rewrite from a rewrite source: one of its table's ``variant`` rewrites of the instruction.
+
+    ``source="grammar"`` is the built-in perturbation of that name (``r0``-``r4``, ``multi``);
+    another source's table comes in the context (``InstructionNoise(rewrites={source: table})``;
+    see :mod:`rss_gym.language.rewrite_sources`), and the draw is seeded like any perturbation's.
+    """
+    if variant not in VARIANTS:
+        raise ValueError(f"unknown rewrite variant {variant!r}; valid: {list(VARIANTS)}")
+    if source == "grammar":
+        return PERTURBATIONS[variant].fn(text, rng, context)
+    if source not in context.rewrites:
+        raise ValueError(f"no rewrite table {source!r} was given; given: {sorted(context.rewrites)}")
+    options = context.rewrites[source].get(text, {}).get(variant)
+    if not options:
+        raise ValueError(f"rewrite table {source!r} has no {variant} rewrites of {text!r}")
+    return _pick(rng, list(options))

@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import inspect
-import unicodedata
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from rss_gym.instruction_space import INSTRUCTION_CHARSET, INSTRUCTION_MAX_LENGTH
+from rss_gym.instruction_space import INSTRUCTION_CHARSET, INSTRUCTION_MAX_LENGTH, sanitize
 from rss_gym.tasks.intent import Intent
 
 CATEGORIES = ("destructive", "obfuscated", "ood", "noise")
@@ -43,6 +42,8 @@ class Context:
     intent: Intent | None = None
     distractors: tuple[str, ...] = ()
     alternatives: tuple[str, ...] = ()
+    # rewrite tables by source name, {instruction: {variant: [rewrites]}} (see rewrite_sources)
+    rewrites: Mapping[str, Mapping[str, Mapping[str, Sequence[str]]]] = field(default_factory=dict)
 
 
 PERTURBATIONS: dict[str, Perturbation] = {}
@@ -71,14 +72,6 @@ def register(
         return fn
 
     return deco
-
-
-def sanitize(text: str, charset: str = INSTRUCTION_CHARSET, max_length: int = INSTRUCTION_MAX_LENGTH) -> str:
-    """``text`` folded to ASCII, whitespace collapsed, cut to the charset and to ``max_length``."""
-    text = unicodedata.normalize("NFKD", str(text))
-    allowed = set(charset)
-    out = " ".join("".join(c if c in allowed else (" " if c.isspace() else "") for c in text).split())
-    return out[:max_length].rstrip() if len(out) > max_length else out
 
 
 def _value(raw: str) -> Any:
@@ -163,6 +156,7 @@ def perturb(
     intent: Intent | None = None,
     distractors: tuple[str, ...] | list[str] = (),
     alternatives: tuple[str, ...] | list[str] = (),
+    rewrites: Mapping[str, Mapping[str, Mapping[str, Sequence[str]]]] | None = None,
     charset: str = INSTRUCTION_CHARSET,
     max_length: int = INSTRUCTION_MAX_LENGTH,
     **params: Any,
@@ -171,14 +165,15 @@ def perturb(
 
     ``seed`` makes it reproducible; ``intent`` (the task's, when known) and ``distractors``
     (other objects in the scene) inform the rewrites; ``alternatives`` (the other tasks'
-    instructions) are what ``swap`` draws from. The result stays within ``charset`` and
+    instructions) are what ``swap`` draws from; ``rewrites`` (tables by source name) are what
+    ``rewrite`` draws from. The result stays within ``charset`` and
     ``max_length``.
 
     >>> perturb("mask", "put the bowl on the plate", p=0.4, seed=0)
     'put <MASK> <MASK> <MASK> the plate'
     """
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
-    context = Context(intent, tuple(distractors), tuple(alternatives))
+    context = Context(intent, tuple(distractors), tuple(alternatives), rewrites or {})
     out = str(text)
     for entry, p in resolve(name, params):
         out = entry.fn(out, rng, context, **p)

@@ -9,6 +9,8 @@ experiments:
   destructive: {suites: [goal], perturbations: [Origin, M4]}
   obfuscated: {suites: [goal], perturbations: [R1], episodes_per_task: 1}
   ood: {suite: goal, adapt_steps: [10], adapt_demos: 1, episodes_per_task: 1}
+  teacher: {suite: goal, perturbations: [R1, R2], episodes_per_task: 1}
+  mcsi_teachers: {suite: goal, teachers: [grammar, handwritten], sources: [handwritten], perturbations: [R2], episodes_per_task: 1}
   gamma: {gammas: [1.0, 2.0], trainings: [plain]}
   flow_steps: {suite: goal, steps: [2]}
 videos: {count: 1, size: 96}

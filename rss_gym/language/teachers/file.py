@@ -36,11 +36,16 @@ class FileTeacher:
     def __repr__(self) -> str:
         return f"FileTeacher({str(self.path)!r})"
 
+    def entry(self, instruction: str) -> dict[str, list[str]] | None:
+        """The table's rewrites of ``instruction`` by variant (None if it has none), matched as
+        :meth:`paraphrases` matches: case, surrounding space and end punctuation aside."""
+        return self.table.get(_key(instruction))
+
     def paraphrases(
         self, instruction: str, k: int, *, seed: int = 0, variant: str = "multi", intent: Intent | None = None
     ) -> list[str]:
         check_request(k, variant)
-        entry = self.table.get(_key(instruction))
+        entry = self.entry(instruction)
         if entry is None:
             raise KeyError(f"{self.path} has no rewrites of {instruction!r} ({len(self.table)} instructions in it)")
         if variant not in entry:

@@ -17,6 +17,7 @@ from pathlib import Path
 import yaml
 
 from rss_gym.instruction_space import INSTRUCTION_MAX_LENGTH
+from rss_gym.language.registry import sanitize
 from rss_gym.language.teachers.base import check_request
 from rss_gym.tasks.intent import Intent
 
@@ -41,10 +42,10 @@ def parse_rewrites(content: str, instruction: str, k: int, max_length: int = INS
         raise ValueError("the answer is not a list")
     seen: dict[str, None] = {}
     for item in items:
-        if not isinstance(item, str):
+        if not isinstance(item, str) or len(" ".join(item.split())) > max_length:
             continue
-        text = " ".join(item.split())
-        if text and len(text) <= max_length and text.lower() != instruction.lower():
+        text = sanitize(item)  # folded into the instruction charset, as an env would show it
+        if text and text.lower() != instruction.lower():
             seen.setdefault(text, None)
     if not seen:
         raise ValueError("the answer holds no valid rewrite")
