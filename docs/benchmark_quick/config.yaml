@@ -16,7 +16,7 @@ policy:
   null_instruction: token
   pointer: true
 train:
-  steps: 5000
+  steps: 7000
   batch_size: 1024
   lr: 0.003
   mcsi_k: 4
@@ -27,6 +27,7 @@ eval:
   episodes_per_task: 5
   gamma: 1.5
   batch: 10
+rewrites: {}
 experiments:
   destructive:
     suites:
@@ -55,6 +56,22 @@ experiments:
     - R3
     - R4
     episodes_per_task: 5
+  teacher:
+    suite: goal
+    sources:
+    - grammar
+    - handwritten
+    perturbations:
+    - R1
+    - R2
+    - R3
+    - R4
+    methods:
+    - base
+    - +MCSI
+    - +RAS & MCSI
+    episodes_per_task: 5
+  mcsi_teachers: null
   ood: null
   gamma:
     suite: goal

@@ -10,6 +10,7 @@ from tqdm import tqdm
 
 from rss_gym.demos.hdf5 import write_demos
 from rss_gym.demos.rollout import DEMO_INIT_OFFSET, Episode, EpisodeJob, run_expert_episode, run_many
+from rss_gym.envs.tabletop.env import state_layout
 from rss_gym.tasks import suite as get_suite
 
 MAX_ROUNDS = 10  # rounds of replacing failed attempts by the next initial states
@@ -78,7 +79,11 @@ def collect_demos(
         raise RuntimeError(f"the expert fell short of {episodes_per_task} successes on tasks {short} of {name}")
     episodes = [ep for t in task_ids for ep in sorted(kept[t], key=lambda e: e.job.init_state)]
     env_args = {"suite": name if env_id is None else None, "env_id": env_id or s.env_id, "noise": noise}
+    layout = None
     if env_id is None:
         env_args.update(obs_mode=obs_mode, image_size=image_size)
-    n = write_demos(out, episodes, env_args)
+        if "pixels" in obs_mode:
+            env_args["camera"] = "agentview"
+        layout = state_layout() if "state" in obs_mode else None
+    n = write_demos(out, episodes, env_args, layout)
     return {"path": str(out), "demos": n, "failed_attempts": failures, "steps": sum(e.length for e in episodes)}

@@ -1,10 +1,17 @@
 """Demonstrations in the robomimic / LIBERO HDF5 layout.
 
-``data/demo_i/obs/<key>``, ``data/demo_i/actions``, ``rewards``, ``dones`` (and
-``executed_actions``: the actions with the expert's exploration noise, which the env received;
-``actions`` are the expert's noise-free commands, the labels to clone); each demo's attributes
-hold its instruction, task id and length; ``data`` holds ``env_args`` (JSON) and ``total``;
-``mask/train`` and ``mask/heldout`` list the demos of each task split (robomimic filter keys).
+Per demo, ``data/demo_i/``: ``obs/<key>`` and ``next_obs/<key>`` (the observation before and
+after each step; a camera image is ``<camera>_image``, e.g. ``agentview_image``, as robomimic
+names it), ``actions`` (the expert's noise-free commands, the labels to clone),
+``executed_actions`` (with the expert's exploration noise: what the env received), ``rewards``,
+``dones`` and ``states`` (the flattened simulator state before each step, which
+``env.unwrapped.set_state`` restores); its attributes: ``num_samples``, the instruction, task id
+and index, initial state and suite. ``data`` holds ``total``, ``env_args`` (JSON, robomimic's
+``env_name`` / ``type`` / ``env_kwargs`` plus ours), LIBERO's ``problem_info`` (JSON with
+``language_instruction``) and, for the Tabletop suites, ``state_layout`` (JSON: each state
+field's [start, stop)). ``mask/train`` and ``mask/heldout`` list the demos of each task split
+(robomimic filter keys). Files written before ``next_obs``, ``states`` and the camera key names
+read the same.
 """
 
 from __future__ import annotations
@@ -36,7 +43,23 @@ class Demo:
     dones: np.ndarray
 
 
-def write_demos(path: str | Path, episodes: Iterable[Episode], env_args: dict) -> int:
+ROBOMIMIC_GYM_TYPE = 2  # robomimic.envs.env_base.EnvType.GYM_TYPE
+
+
+def camera_key(key: str, camera: str) -> str:
+    """The file's name of an observation key: robomimic's ``<camera>_image`` for the image."""
+    return f"{camera}_image" if key == "image" else key
+
+
+def robomimic_env_args(env_args: dict) -> dict:
+    """Our env arguments in robomimic's shape (``env_name``, ``type``, ``env_kwargs``), ours kept."""
+    kwargs = {k: env_args[k] for k in ("obs_mode", "image_size", "camera") if k in env_args}
+    return {"env_name": env_args["env_id"], "type": ROBOMIMIC_GYM_TYPE, "env_kwargs": kwargs, **env_args}
+
+
+def write_demos(
+    path: str | Path, episodes: Iterable[Episode], env_args: dict, state_layout: dict[str, slice] | None = None
+) -> int:
     """Write ``episodes`` to ``path`` atomically (temp file, then rename); returns how many."""
     from rss_gym.tasks import find_task
 
@@ -45,6 +68,8 @@ def write_demos(path: str | Path, episodes: Iterable[Episode], env_args: dict) -
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".hdf5.tmp")
     os.close(fd)
     masks: dict[str, list[str]] = {"train": [], "heldout": []}
+    camera = env_args.get("camera", "agentview")
+    instructions: dict[str, None] = {}
     n = total = 0
     try:
         with h5py.File(tmp, "w") as f:
@@ -52,8 +77,12 @@ def write_demos(path: str | Path, episodes: Iterable[Episode], env_args: dict) -
             for ep in episodes:
                 name = f"demo_{n}"
                 g = data.create_group(name)
-                for key, arr in ep.obs.items():
-                    g.create_dataset(f"obs/{key}", data=arr, compression="gzip" if key == "image" else None)
+                for group, obs in (("obs", ep.obs), ("next_obs", ep.next_obs)):
+                    for key, arr in obs.items():
+                        compression = "gzip" if key == "image" else None
+                        g.create_dataset(f"{group}/{camera_key(key, camera)}", data=arr, compression=compression)
+                if ep.states is not None:
+                    g.create_dataset("states", data=ep.states)
                 g.create_dataset("actions", data=ep.actions)
                 if ep.executed_actions is not None:
                     g.create_dataset("executed_actions", data=ep.executed_actions)
@@ -69,10 +98,21 @@ def write_demos(path: str | Path, episodes: Iterable[Episode], env_args: dict) -
                     suite=ep.job.suite,
                 )
                 masks[split].append(name)
+                instructions.setdefault(ep.instruction, None)
                 total += len(ep.actions)
                 n += 1
-            data.attrs["env_args"] = json.dumps(env_args)
+            data.attrs["env_args"] = json.dumps(robomimic_env_args(env_args))
             data.attrs["total"] = total
+            texts = list(instructions)
+            data.attrs["problem_info"] = json.dumps(
+                {
+                    "problem_name": str(env_args.get("suite") or env_args["env_id"]),
+                    "domain_name": "rss_gym",
+                    "language_instruction": texts[0] if len(texts) == 1 else texts,
+                }
+            )
+            if state_layout is not None:
+                data.attrs["state_layout"] = json.dumps({k: [v.start, v.stop] for k, v in state_layout.items()})
             for split, names in masks.items():
                 f.create_dataset(f"mask/{split}", data=np.array(names, dtype="S"))
         os.replace(tmp, path)
@@ -88,6 +128,7 @@ def read_demos(path: str | Path, split: str | None = None, obs_keys: tuple[str, 
         raise ValueError(f"unknown split {split!r}; valid splits: None, 'train', 'heldout'")
     demos = []
     with h5py.File(path, "r") as f:
+        camera = json.loads(f["data"].attrs["env_args"]).get("camera", "agentview")
         names = list(f["data"].keys())
         if split is not None:
             keep = {n.decode() for n in f[f"mask/{split}"][()]}
@@ -95,14 +136,15 @@ def read_demos(path: str | Path, split: str | None = None, obs_keys: tuple[str, 
         names.sort(key=lambda n: int(n.split("_")[1]))
         for name in names:
             g = f["data"][name]
-            keys = obs_keys or tuple(g["obs"].keys())
+            stored = {("image" if k == f"{camera}_image" else k): k for k in g["obs"]}  # older files: "image"
+            keys = obs_keys or tuple(stored)
             demos.append(
                 Demo(
                     name=name,
                     instruction=str(g.attrs["instruction"]),
                     task_id=str(g.attrs["task_id"]),
                     task_index=int(g.attrs["task_index"]),
-                    obs={k: g["obs"][k][()] for k in keys},
+                    obs={k: g["obs"][stored[k]][()] for k in keys},
                     actions=g["actions"][()],
                     rewards=g["rewards"][()],
                     dones=g["dones"][()],

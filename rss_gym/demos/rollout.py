@@ -44,6 +44,8 @@ class Episode:
     rewards: np.ndarray | None = None
     dones: np.ndarray | None = None
     frames: list[np.ndarray] = field(default_factory=list)
+    next_obs: dict[str, np.ndarray] = field(default_factory=dict)  # the observation after each step
+    states: np.ndarray | None = None  # the simulator state before each step (envs with get_state)
 
 
 _ENVS: dict[tuple, object] = {}
@@ -87,12 +89,15 @@ def run_expert_episode(job: EpisodeJob) -> Episode:
     if job.frames:
         frames.append(env.render())
     success, length = False, 0
-    executed = []
+    executed, states = [], []
+    get_state = getattr(env.unwrapped, "get_state", None)
     while True:
         action = policy.act(obs)
         if job.record:
             for k in keys:
                 obs_log[k].append(obs[k])
+            if get_state is not None:
+                states.append(get_state())
         obs, reward, terminated, truncated, info = env.step(action)
         length += 1
         if job.record:
@@ -108,6 +113,8 @@ def run_expert_episode(job: EpisodeJob) -> Episode:
     ep = Episode(job, obs["instruction"], info["task_id"], success, length, frames=frames)
     if job.record:
         ep.obs = {k: np.asarray(v) for k, v in obs_log.items()}
+        ep.next_obs = {k: np.concatenate([ep.obs[k][1:], np.asarray(obs[k])[None]]) for k in keys}
+        ep.states = np.asarray(states, dtype=np.float64) if states else None
         ep.actions = np.asarray(actions, dtype=np.float32)
         ep.executed_actions = np.asarray(executed, dtype=np.float32)
         ep.rewards = np.asarray(rewards, dtype=np.float32)

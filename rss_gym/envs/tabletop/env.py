@@ -239,6 +239,11 @@ class TabletopEnv(gym.Env):
 
     # ---- observation ----------------------------------------------------------------------
 
+    @property
+    def task_description(self) -> str:
+        """The current task's canonical instruction, as a string (what LeRobot's env tooling reads)."""
+        return self.task.instruction
+
     def state_slots(self) -> list[list[int]]:
         """The state's entities for an object-centric policy: see :func:`state_slots`."""
         return state_slots()
@@ -367,6 +372,9 @@ class TabletopEnv(gym.Env):
         for g in self._light_geom.values():
             m.geom_rgba[g] = [0.3, 0.3, 0.3, 1.0]
         mujoco.mj_forward(m, d)
+        self._state_before = np.empty(mujoco.mj_stateSize(m, self._STATE_SPEC))
+        mujoco.mj_getState(m, d, self._state_before, self._STATE_SPEC)
+        self._state_after_step = False
 
     def step(self, action):
         action = np.asarray(action, dtype=np.float64)
@@ -381,7 +389,12 @@ class TabletopEnv(gym.Env):
         d.mocap_quat[0] = DOWN_QUAT
         for i, adr in enumerate(self._finger_qpos):
             d.ctrl[i] = d.qpos[adr] + action[3]
-        mujoco.mj_step(m, d, nstep=N_SUBSTEPS)
+        # The last substep apart, so that get_state can hand out the state before it: the
+        # observation's positions are those MuJoCo computed at the start of that substep.
+        mujoco.mj_step(m, d, nstep=N_SUBSTEPS - 1)
+        mujoco.mj_getState(m, d, self._state_before, self._STATE_SPEC)
+        mujoco.mj_step(m, d)
+        self._state_after_step = True
         self._update_buttons()
 
         done_steps = [conditions.step_done(self, s.verb, b) for s, b in self._bound_steps()]
@@ -415,6 +428,44 @@ class TabletopEnv(gym.Env):
             if not self._buttons_on[name] and depth > 0.7 * travel:
                 self._buttons_on[name] = True
                 self.model.geom_rgba[self._light_geom[name]] = [0.2, 1.0, 0.2, 1.0]
+
+    # ---- state save / restore (robomimic's ``states``) ----------------------------------------
+
+    _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+
+    def get_state(self) -> np.ndarray:
+        """The episode's full simulator state as one flat float64 vector, as robomimic's ``states``.
+
+        It holds MuJoCo's integration state (time, qpos, qvel, controls, mocap targets, ...) as it
+        was before the last physics substep (the observation's positions are those MuJoCo computed
+        at the start of that substep), the buttons' on-flags and the previous gripper position (the
+        observation's velocity). :meth:`set_state` restores it, to the same observation bit for
+        bit, in an env reset to the same task and initial state, which fix what the state does not
+        hold (where the static objects stand, which objects are parked off the table).
+        """
+        buttons = [float(self._buttons_on[n]) for n in sorted(self._buttons_on)]
+        return np.concatenate([[float(self._state_after_step)], self._state_before, buttons, self._prev_grip])
+
+    def set_state(self, state: np.ndarray) -> dict[str, Any]:
+        """Restore a :meth:`get_state` vector; returns the observation there."""
+        state = np.asarray(state, dtype=np.float64)
+        n = mujoco.mj_stateSize(self.model, self._STATE_SPEC)
+        expected = 1 + n + len(self._buttons_on) + 3
+        if state.shape != (expected,):
+            raise ValueError(f"a {self.suite.name} state has {expected} numbers, got shape {state.shape}")
+        self._state_before = state[1 : 1 + n].copy()
+        mujoco.mj_setState(self.model, self.data, self._state_before, self._STATE_SPEC)
+        self._state_after_step = bool(state[0])
+        if self._state_after_step:
+            mujoco.mj_step(self.model, self.data)  # the last substep, as step() ran it
+        else:
+            mujoco.mj_forward(self.model, self.data)
+        for i, name in enumerate(sorted(self._buttons_on)):
+            self._buttons_on[name] = bool(state[1 + n + i] > 0.5)
+            lit = [0.2, 1.0, 0.2, 1.0] if self._buttons_on[name] else [0.3, 0.3, 0.3, 1.0]
+            self.model.geom_rgba[self._light_geom[name]] = lit
+        self._prev_grip = state[-3:].copy()
+        return self._obs()
 
     # ---- rendering ------------------------------------------------------------------------
 

@@ -1,0 +1,75 @@
+"""Demo files in robomimic's and LIBERO's layout, to the details their loaders read."""
+
+import json
+
+import gymnasium as gym
+import h5py
+import numpy as np
+import pytest
+
+from rss_gym.demos import collect_demos, read_demos
+
+
+@pytest.fixture(scope="module")
+def collected(tmp_path_factory):
+    path = tmp_path_factory.mktemp("demos") / "goal.hdf5"
+    collect_demos("goal", path, 1, tasks=[0, 7], workers=1, obs_mode="state+pixels", image_size=32, progress=False)
+    return path
+
+
+def test_the_file_has_robomimics_layout(collected):
+    with h5py.File(collected) as f:
+        data = f["data"]
+        env_args = json.loads(data.attrs["env_args"])
+        assert env_args["env_name"] == "rss_gym/TabletopGoal-v0" and env_args["type"] == 2
+        assert env_args["env_kwargs"] == {"obs_mode": "state+pixels", "image_size": 32, "camera": "agentview"}
+        info = json.loads(data.attrs["problem_info"])
+        assert info["language_instruction"] == ["put the red cube on the plate", "press the button"]
+        layout = json.loads(data.attrs["state_layout"])
+        assert layout["grip_pos"] == [0, 3] and max(stop for _, stop in layout.values()) == 184
+        assert data.attrs["total"] == sum(data[d].attrs["num_samples"] for d in data)
+        for name in data:
+            g = data[name]
+            n = g.attrs["num_samples"]
+            assert set(g) >= {"obs", "next_obs", "actions", "rewards", "dones", "states"}
+            assert set(g["obs"]) == set(g["next_obs"]) == {"state", "agentview_image"}
+            assert g["obs/agentview_image"].shape == (n, 32, 32, 3) and g["obs/agentview_image"].dtype == np.uint8
+            assert g["actions"].shape == (n, 4) and g["states"].shape[0] == n and g["dones"][-1]
+            # next_obs is obs one step on
+            assert np.array_equal(g["next_obs/state"][:-1], g["obs/state"][1:])
+        assert {m.decode() for m in f["mask/train"][()]} | {m.decode() for m in f["mask/heldout"][()]} == set(data)
+
+
+def test_a_recorded_state_restores_the_same_observation(collected):
+    with h5py.File(collected) as f:
+        g = f["data/demo_1"]
+        task, init = int(g.attrs["task_index"]), int(g.attrs["init_state"])
+        states, observed = g["states"][()], g["obs/state"][()]
+    env = gym.make("rss_gym/TabletopGoal-v0")
+    for t in (0, len(states) // 2, len(states) - 1):
+        env.reset(options={"task": task, "init_state": init})  # the scene's layout
+        obs = env.unwrapped.set_state(states[t])
+        assert np.array_equal(obs["state"], observed[t]), t
+    with pytest.raises(ValueError, match="state has"):
+        env.unwrapped.set_state(states[0][:-1])
+
+
+def test_older_files_still_load(tmp_path, collected):
+    old = tmp_path / "old.hdf5"
+    with h5py.File(collected) as src, h5py.File(old, "w") as f:
+        for name in src["data"]:
+            g = src["data"][name]
+            for key in ("actions", "rewards", "dones"):
+                f.create_dataset(f"data/{name}/{key}", data=g[key][()])
+            f.create_dataset(f"data/{name}/obs/state", data=g["obs/state"][()])
+            f.create_dataset(f"data/{name}/obs/image", data=g["obs/agentview_image"][()])
+            f[f"data/{name}"].attrs.update(dict(g.attrs))
+        f["data"].attrs["env_args"] = json.dumps({"suite": "goal", "env_id": "rss_gym/TabletopGoal-v0", "noise": 0.1})
+        f["data"].attrs["total"] = src["data"].attrs["total"]
+        for split in ("train", "heldout"):
+            f.create_dataset(f"mask/{split}", data=src[f"mask/{split}"][()])
+    new, before = read_demos(collected), read_demos(old)
+    assert [d.instruction for d in new] == [d.instruction for d in before]
+    for a, b in zip(new, before, strict=True):
+        assert set(a.obs) == set(b.obs) == {"state", "image"}
+        assert np.array_equal(a.obs["image"], b.obs["image"]) and np.array_equal(a.actions, b.actions)
