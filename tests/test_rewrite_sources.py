@@ -118,8 +118,19 @@ def test_an_endpoint_source_is_asked_once_and_then_read_from_its_cache(tmp_path,
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
     answers = [(200, json.dumps([f"rewrite {i} a", f"rewrite {i} b"])) for i in range(4)]
     with _ChatServer(answers) as srv:
-        source = rewrite_source("llm", {"http": {"base_url": srv.url, "model": "m", "k": 2}})
+        source = rewrite_source("llm", {"http": {"base_url": srv.url, "model": "m", "k": 2, "min_similarity": None}})
         first = rewrite_table(source, GOAL[:2], ["r1", "r3"])
         assert len(srv.requests) == 4 and first[GOAL[0]]["r1"] == ["rewrite 0 a", "rewrite 0 b"]
         assert rewrite_table(source, GOAL[:2], ["r1", "r3"]) == first
         assert len(srv.requests) == 4, "a rerun must ask nothing"
+
+
+def test_an_endpoint_answer_that_drifts_from_the_task_is_dropped(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    drifted = json.dumps(["The weather in Lisbon is mild in spring."])
+    answer = json.dumps(["The weather in Lisbon is mild in spring.", "set the red cube down onto the plate"])
+    with _ChatServer([(200, drifted), (200, answer)]) as srv:
+        source = rewrite_source("llm", {"http": {"base_url": srv.url, "model": "m", "k": 1}})
+        assert dict(source.http)["min_similarity"] == 0.4
+        assert rewrite_table(source, GOAL[:1], ["r0"]) == {GOAL[0]: {"r0": ["set the red cube down onto the plate"]}}
+        assert len(srv.requests) == 2  # the drifted answer was dropped and more asked for

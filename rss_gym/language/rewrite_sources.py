@@ -25,14 +25,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from rss_gym.language.teachers import FileTeacher, GrammarTeacher, OpenAITeacher, Teacher
+from rss_gym.language.teachers import FileTeacher, GrammarTeacher, OpenAITeacher, SimilarityFilter, Teacher
 from rss_gym.language.teachers.base import VARIANTS
 
 GRAMMAR = "grammar"
 #: Tables that ship with rss-gym, by source name.
 PACKAGED = {"handwritten": Path(__file__).with_name("rewrites") / "goal_handwritten.yaml"}
 KINDS = ("grammar", "file", "http")
-HTTP_KEYS = ("base_url", "model", "api_key_env", "k", "timeout", "retries")
+HTTP_KEYS = ("base_url", "model", "api_key_env", "k", "timeout", "retries", "min_similarity")
+#: An endpoint's rewrites are kept when their MiniLM similarity to the instruction reaches this: the
+#: packaged hand-written rewrites, all valid, score 0.47 and more (R2's descriptions the lowest).
+MIN_SIMILARITY = 0.4
 
 
 @dataclass(frozen=True)
@@ -86,7 +89,8 @@ def rewrite_source(name: str, spec: Any = None) -> RewriteSource:
     for key in ("base_url", "model"):
         if not value.get(key):
             raise ValueError(f"rewrite source {name!r}: http needs a {key}")
-    return RewriteSource(name, "http", http=tuple(sorted({"k": 4, **value}.items())))
+    defaults = {"k": 4, "min_similarity": MIN_SIMILARITY}
+    return RewriteSource(name, "http", http=tuple(sorted({**defaults, **value}.items())))
 
 
 def rewrite_table(
@@ -112,8 +116,10 @@ def rewrite_table(
             raise ValueError(f"rewrite source {source.describe()} has no rewrites for {shown}")
         return out
     h = dict(source.http)
-    k = int(h.pop("k"))
+    k, threshold = int(h.pop("k")), h.pop("min_similarity")
     teacher = OpenAITeacher(**h)
+    if threshold is not None:  # drop answers that drifted from the task (null: keep every valid answer)
+        teacher = SimilarityFilter(teacher, float(threshold))
     return {
         text: {v: teacher.paraphrases(text, k, variant=v) for v in variants} for text in dict.fromkeys(instructions)
     }
@@ -128,4 +134,6 @@ def source_teacher(source: RewriteSource) -> Teacher:
         return FileTeacher(source.path)
     h = dict(source.http)
     h.pop("k")
-    return OpenAITeacher(**h)
+    threshold = h.pop("min_similarity")
+    teacher = OpenAITeacher(**h)
+    return teacher if threshold is None else SimilarityFilter(teacher, float(threshold))
