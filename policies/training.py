@@ -40,8 +40,9 @@ class TrainConfig:
     # that MCSI sees as many samples per step as plain BC for the same compute.
     mcsi_draws: int = 0
     teacher: str = "grammar"
-    # Matrix products in bfloat16 (autocast; weights, optimizer and loss stay float32): about 1.5x
-    # the steps per second on a CPU with native bf16 (AMX or AVX512-BF16), where "auto" uses it.
+    # Matrix products in bfloat16 (autocast; weights, optimizer and loss stay float32) on a CPU with
+    # native bf16 (AMX or AVX512-BF16), where "auto" uses it: the products run 1.6x faster, a whole
+    # step at batch 1024 with the pointer about 1.1x (nothing measurable at batch 256).
     precision: str = "auto"  # auto | bf16 | fp32
     seed: int = 0
     log_dir: str | None = None
