@@ -99,6 +99,19 @@ def collect(suite_name, env_id, episodes_per_task, out, tasks, noise, obs_mode, 
     click.echo(f"wrote {summary['demos']} demos to {out}")
 
 
+@main.command("export-lerobot")
+@click.argument("demos", type=click.Path(exists=True, dir_okay=False))
+@click.option("--out", required=True, type=click.Path(file_okay=False), help="the dataset's root (replaced)")
+@click.option("--fps", default=25, show_default=True, type=COUNT, help="frames per second (the envs' 25 Hz)")
+def export_lerobot_(demos, out, fps) -> None:
+    """Write a demonstration file (from `collect`) as a LeRobotDataset (format v3.0)."""
+    from rss_gym.demos.lerobot import export_lerobot
+
+    summary = export_lerobot(demos, out, fps=fps)
+    click.echo(json.dumps(summary))
+    click.echo(f"wrote a LeRobotDataset to {out}: LeRobotDataset('<any id>', root='{out}')")
+
+
 @main.command()
 @click.option("--suites", "suite_names", default="all", show_default=True, help="comma-separated suites or 'all'")
 @click.option("--episodes", default=50, show_default=True, type=COUNT, help="episodes per task")

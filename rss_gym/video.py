@@ -30,8 +30,9 @@ class VideoWriter:
     """An H.264 MP4 writer taking RGB frames; ``with VideoWriter(path, fps) as v: v.write(frame)``.
 
     yuv420p with the index at the front (``+faststart``), as browsers need; an odd frame size is
-    padded by one pixel (the format needs even sizes). One encoder thread: the same frames give
-    the same file.
+    padded by one pixel (the format needs even sizes). One encoder thread; the bitstream can still
+    differ by a few bytes between processes (x264's rate control is floating point, and a
+    process's floating-point mode can change, e.g. after an EGL render), the pictures do not.
     """
 
     def __init__(self, path: str | Path, fps: int = 25):
@@ -50,8 +51,7 @@ class VideoWriter:
             self._stream = self._container.add_stream("libx264", rate=self.fps)
             self._stream.width, self._stream.height = w + w % 2, h + h % 2
             self._stream.pix_fmt = "yuv420p"
-            self._stream.codec_context.options = {"crf": "20", "preset": "fast"}
-            self._stream.codec_context.thread_count = 1
+            self._stream.codec_context.options = {"crf": "20", "preset": "fast", "threads": "1"}
         h, w = self._stream.height, self._stream.width
         if frame.shape[:2] != (h, w):
             if frame.shape[0] > h or frame.shape[1] > w or h - frame.shape[0] > 1 or w - frame.shape[1] > 1:

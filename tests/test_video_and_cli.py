@@ -37,10 +37,6 @@ def test_videos_are_h264_that_browsers_play(tmp_path):
     assert np.abs(decoded[2][:65, :97].astype(int) - frames[2]).mean() < 40  # the same picture, lossy
     head = path.read_bytes()[:4096]
     assert head.find(b"moov") != -1 and head.find(b"moov") < max(head.find(b"mdat"), 4096)  # faststart
-    with VideoWriter(tmp_path / "again.mp4") as v:
-        for f in frames:
-            v.write(f)
-    assert (tmp_path / "again.mp4").read_bytes() == path.read_bytes()  # the same frames, the same file
     with pytest.raises(ValueError, match="frame of size"), VideoWriter(tmp_path / "bad.mp4") as v:
         v.write(frames[0])
         v.write(np.zeros((10, 10, 3), np.uint8))

@@ -74,6 +74,11 @@ class LanguageConditioned(gym.Wrapper, gym.utils.RecordConstructorArgs):
         self.instruction = ""
         self._rng = np.random.default_rng()
 
+    @property
+    def task_description(self) -> str:
+        """The current episode's instruction, as a string (what LeRobot's env tooling reads)."""
+        return self.instruction
+
     def _draw(self) -> str:
         src = self.instruction_source
         if isinstance(src, str):

@@ -21,6 +21,11 @@ class ComposedEnv(gym.Env):
         self.metadata = {**type(self).metadata, **getattr(core, "metadata", {})}
         self.render_mode = getattr(core, "render_mode", None)
 
+    @property
+    def task_description(self) -> str:
+        """The current episode's instruction, as a string."""
+        return self.chain.get_wrapper_attr("task_description")
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         return self.chain.reset(seed=seed, options=options)
