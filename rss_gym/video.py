@@ -32,7 +32,7 @@ class VideoWriter:
     yuv420p with the index at the front (``+faststart``), as browsers need; an odd frame size is
     padded by one pixel (the format needs even sizes). One encoder thread; the bitstream can still
     differ by a few bytes between processes (x264's rate control is floating point, and a
-    process's floating-point mode can change, e.g. after an EGL render), the pictures do not.
+    process's floating-point mode can change, e.g. after an EGL render).
     """
 
     def __init__(self, path: str | Path, fps: int = 25):
