@@ -144,22 +144,35 @@ def test_gamma_one_reproduces_the_policy_exactly_with_one_pass():
     assert torch.equal(out, expected)
 
 
-def test_falls_back_to_two_calls_when_the_policy_cannot_take_2b():
-    class FixedBatch(OutsidePolicy):
-        def forward(self, obs):
-            if len(obs["instruction"]) != 6:
-                raise RuntimeError("this policy only takes batches of 6")
-            return super().forward(obs)
+def test_two_calls_only_for_a_policy_that_does_not_answer_a_doubled_batch():
+    class FirstRowsOnly(OutsidePolicy):
+        """Answers only the first 6 rows of any batch (a fixed-batch policy)."""
 
-    policy = FixedBatch()
+        def forward(self, obs):
+            return super().forward({k: v[:6] for k, v in obs.items()})
+
+    policy = FirstRowsOnly()
     o = obs()
     cond, null = reference(policy, o, 3.0)
     steered = ResidualSteering(policy, gamma=3.0)
     torch.testing.assert_close(steered(o), lin(cond, null, 3.0))
-    assert not steered.batched
+    assert not steered.batched  # seen once, by the batch size of its answer
     policy.batches.clear()
     steered(o)
     assert policy.batches == [6, 6]
+
+
+def test_a_policy_that_raises_inside_a_steered_call_raises_to_the_caller():
+    class Broken(OutsidePolicy):
+        def forward(self, obs):
+            if len(obs["instruction"]) > 6:
+                raise RuntimeError("a bug in the policy")
+            return super().forward(obs)
+
+    steered = ResidualSteering(Broken(), gamma=1.5)
+    with pytest.raises(RuntimeError, match="a bug in the policy"):
+        steered(obs())
+    assert steered.batched  # no silent change of path
 
 
 def test_instruction_as_keyword_token_ids_and_callable_null():

@@ -38,7 +38,10 @@ class ResidualSteering:
     embedding, broadcast over the batch) or a callable mapping the instruction batch to its null;
     by default the policy's ``null_instruction`` when it has one (rss-gym's BC policies do), else
     ``""``. Cond and null run as ONE forward of batch 2B (every tensor argument with batch B is
-    doubled); when the policy cannot take that, it falls back to two calls.
+    doubled). Whether the policy answers a doubled batch in full is checked once, by the batch
+    size of its first answer; a policy that does not is run as two calls from then on (with a
+    warning), and ``batched=False`` asks for two calls from the start. An error raised by the
+    policy reaches the caller as it is: it never changes the path.
 
     Knobs, after diffusers' guiders: ``formulation`` ``"null"`` (null + gamma*delta) or ``"cond"``
     (cond + gamma*delta); ``gamma`` a float or a per-dimension tensor; ``rescale`` (guidance
@@ -99,6 +102,7 @@ class ResidualSteering:
         self.start, self.stop, self.schedule, self.adaptive = start, stop, schedule, adaptive
         self.progress = progress or (lambda t: float(torch.as_tensor(t, dtype=torch.float32).mean()))
         self.batched, self.diagnostics = batched, diagnostics
+        self._takes_doubled: bool | None = None  # whether the policy answers a 2B batch in full (checked once)
         self.identity = 1.0 if formulation == "null" else 0.0
         self.last: SteeringOutput | None = None
         self.calls = 0  # forwards of the wrapped function, for measuring
@@ -229,12 +233,19 @@ class ResidualSteering:
             d_args = [self._double(a, b) for a in args]
             d_kwargs = {k: self._double(v, b) for k, v in kwargs.items()}
             self._put(where, d_args, d_kwargs, self._cat(instruction, null))
-            try:
-                self.calls += 1
-                return combine_fn(fn(*d_args, **d_kwargs), b)
-            except (TypeError, RuntimeError, ValueError) as e:
-                log.warning("batched steering failed (%s: %s); falling back to two calls", type(e).__name__, e)
-                self.batched = False
+            self.calls += 1
+            out = fn(*d_args, **d_kwargs)  # the policy's own errors reach the caller, as they are
+            if self._takes_doubled is None:  # checked once, on the first call: did it answer all 2B?
+                first = first_tensor(out)
+                got = None if first is None or first.dim() == 0 else first.shape[0]
+                self._takes_doubled = got == 2 * b
+                if not self._takes_doubled:
+                    log.warning(
+                        "the policy answered a doubled batch of %d with a batch of %s: steering with two calls", 2 * b, got
+                    )
+                    self.batched = False
+            if self._takes_doubled:
+                return combine_fn(out, b)
         self.calls += 2
         cond = fn(*args, **kwargs)
         n_args, n_kwargs = list(args), dict(kwargs)
