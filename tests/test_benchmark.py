@@ -11,6 +11,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -371,3 +372,28 @@ def test_a_policy_trains_to_the_same_weights_whatever_ran_before(tmp_path):
     torch.rand(1000)  # whatever drew random numbers before
     second = train_policy(job, [demos], tmp_path / "b", config, progress=False)
     assert (first / "model.safetensors").read_bytes() == (second / "model.safetensors").read_bytes()
+
+
+def test_evaluate_and_rss_gym_eval_run_the_same_episodes(tmp_path):
+    """The Python API and the CLI seed an episode by its full spec: the same rows, parameters included."""
+    from benchmark_fixtures.user_policy import make
+
+    from rss_gym.evaluation import evaluate
+
+    rows = run_eval("benchmark_fixtures.user_policy:make", tmp_path / "cli", "Origin,M2,M6", "1.0")
+    policy = make()
+
+    def act(batch):
+        import torch
+
+        obs = {"state": torch.as_tensor(np.asarray(batch["state"])).float(), "instruction": list(batch["instruction"])}
+        return policy(obs).numpy()
+
+    for label, name, params in (("Origin", "origin", None), ("M2", "mask", {"p": 0.2}), ("M6", "mask", {"p": 0.6})):
+        api = evaluate(act, "goal", episodes_per_task=1, perturbation=name, perturbation_params=params, num_envs=5)
+        cli_rows = sorted((r for r in rows if r["perturbation"] == label), key=lambda r: r["task"])
+        assert [(e.task, e.seed, e.instruction, e.success, e.steps) for e in api] == [
+            (r["task"], r["seed"], r["instruction"], r["success"], r["steps"]) for r in cli_rows
+        ]
+    m2, m6 = (sorted(r["seed"] for r in rows if r["perturbation"] == p) for p in ("M2", "M6"))
+    assert m2 != m6  # parameters are part of the episode's identity

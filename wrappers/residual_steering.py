@@ -241,7 +241,9 @@ class ResidualSteering:
                 self._takes_doubled = got == 2 * b
                 if not self._takes_doubled:
                     log.warning(
-                        "the policy answered a doubled batch of %d with a batch of %s: steering with two calls", 2 * b, got
+                        "the policy answered a doubled batch of %d with a batch of %s: steering with two calls",
+                        2 * b,
+                        got,
                     )
                     self.batched = False
             if self._takes_doubled:

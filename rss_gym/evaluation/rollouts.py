@@ -194,7 +194,9 @@ def evaluate(
     """Run ``act`` (batched observations -> (N, 4) actions) on fixed initial states 0..episodes-1.
 
     Each episode's initial state and instruction perturbation depend only on (suite, task,
-    initial state, perturbation, seed), so results do not depend on ``num_envs``.
+    initial state, the perturbation's full spec with its parameters, seed), so results do not
+    depend on ``num_envs``, and an episode here is the same episode as in ``rss-gym eval`` and
+    the benchmark (which seed it by the same spec).
     """
     from rss_gym.language.registry import format_spec
 
@@ -202,7 +204,7 @@ def evaluate(
     spec = format_spec(perturbation, perturbation_params or {})
     task_ids = list(range(len(s.tasks))) if tasks is None else list(tasks)
     specs = [
-        EpisodeSpec(s.name, t, k, spec, episode_seed(s.name, t, k, perturbation, seed))
+        EpisodeSpec(s.name, t, k, spec, episode_seed(s.name, t, k, spec, seed))
         for t in task_ids
         for k in range(episodes_per_task)
     ]
