@@ -84,16 +84,29 @@ def main(debug: bool) -> None:
 @click.option("--noise", default=0.1, show_default=True, type=float, help="expert action noise")
 @click.option("--obs-mode", default="state", show_default=True, type=click.Choice(["state", "pixels", "state+pixels"]))
 @click.option("--image-size", default=128, show_default=True, type=COUNT)
+@click.option("--wrist-camera", is_flag=True, help="pixel modes: also the eye-in-hand image")
 @click.option("--seed", default=0, show_default=True, type=int)
 @click.option("--workers", default=None, type=COUNT, help="processes (default: one per core)")
-def collect(suite_name, env_id, episodes_per_task, out, tasks, noise, obs_mode, image_size, seed, workers) -> None:
+def collect(
+    suite_name, env_id, episodes_per_task, out, tasks, noise, obs_mode, image_size, wrist_camera, seed, workers
+) -> None:
     """Collect scripted-expert demonstrations into a robomimic-layout HDF5 file."""
     from rss_gym.demos import collect_demos
 
     if (suite_name is None) == (env_id is None):
         raise click.UsageError("give --suite or --env")
     summary = collect_demos(
-        suite_name, out, episodes_per_task, tasks, noise, seed, obs_mode, image_size, workers, env_id=env_id
+        suite_name,
+        out,
+        episodes_per_task,
+        tasks,
+        noise,
+        seed,
+        obs_mode,
+        image_size,
+        workers,
+        env_id=env_id,
+        wrist_camera=wrist_camera,
     )
     click.echo(json.dumps(summary))
     click.echo(f"wrote {summary['demos']} demos to {out}")

@@ -17,7 +17,17 @@ from rss_gym.demos import collect_demos, read_demos
 def export(tmp_path_factory):
     root = tmp_path_factory.mktemp("lerobot")
     demos = root / "goal.hdf5"
-    collect_demos("goal", demos, 2, tasks=[0, 7], workers=1, obs_mode="state+pixels", image_size=32, progress=False)
+    collect_demos(
+        "goal",
+        demos,
+        2,
+        tasks=[0, 7],
+        workers=1,
+        obs_mode="state+pixels",
+        image_size=32,
+        progress=False,
+        wrist_camera=True,
+    )
     result = CliRunner().invoke(main, ["export-lerobot", str(demos), "--out", str(root / "ds")])
     assert result.exit_code == 0, result.output
     return demos, root / "ds"
@@ -75,6 +85,9 @@ def test_tasks_episodes_stats_and_video(export):
     assert len(decoded) == len(images)
     start = episodes["dataset_from_index"][2]  # the third episode's first frame, where its from_timestamp says
     assert np.abs(decoded[start].astype(int) - images[start]).mean() < 12
+    info = json.loads((ds / "meta/info.json").read_text())
+    assert {k for k, f in info["features"].items() if f["dtype"] == "video"} == {key, "observation.images.wrist"}
+    assert (ds / "videos/observation.images.wrist/chunk-000/file-000.mp4").stat().st_size > 1000
 
 
 def test_envs_give_the_task_as_a_string():

@@ -13,7 +13,17 @@ from rss_gym.demos import collect_demos, read_demos
 @pytest.fixture(scope="module")
 def collected(tmp_path_factory):
     path = tmp_path_factory.mktemp("demos") / "goal.hdf5"
-    collect_demos("goal", path, 1, tasks=[0, 7], workers=1, obs_mode="state+pixels", image_size=32, progress=False)
+    collect_demos(
+        "goal",
+        path,
+        1,
+        tasks=[0, 7],
+        workers=1,
+        obs_mode="state+pixels",
+        image_size=32,
+        progress=False,
+        wrist_camera=True,
+    )
     return path
 
 
@@ -22,7 +32,9 @@ def test_the_file_has_robomimics_layout(collected):
         data = f["data"]
         env_args = json.loads(data.attrs["env_args"])
         assert env_args["env_name"] == "rss_gym/TabletopGoal-v0" and env_args["type"] == 2
-        assert env_args["env_kwargs"] == {"obs_mode": "state+pixels", "image_size": 32, "camera": "agentview"}
+        assert env_args["env_kwargs"] == {
+            "obs_mode": "state+pixels", "image_size": 32, "camera": "agentview", "wrist_camera": True
+        }  # fmt: skip
         info = json.loads(data.attrs["problem_info"])
         assert info["language_instruction"] == ["put the red cube on the plate", "press the button"]
         layout = json.loads(data.attrs["state_layout"])
@@ -32,7 +44,7 @@ def test_the_file_has_robomimics_layout(collected):
             g = data[name]
             n = g.attrs["num_samples"]
             assert set(g) >= {"obs", "next_obs", "actions", "rewards", "dones", "states"}
-            assert set(g["obs"]) == set(g["next_obs"]) == {"state", "agentview_image"}
+            assert set(g["obs"]) == set(g["next_obs"]) == {"state", "agentview_image", "robot0_eye_in_hand_image"}
             assert g["obs/agentview_image"].shape == (n, 32, 32, 3) and g["obs/agentview_image"].dtype == np.uint8
             assert g["actions"].shape == (n, 4) and g["states"].shape[0] == n and g["dones"][-1]
             # next_obs is obs one step on
@@ -71,5 +83,23 @@ def test_older_files_still_load(tmp_path, collected):
     new, before = read_demos(collected), read_demos(old)
     assert [d.instruction for d in new] == [d.instruction for d in before]
     for a, b in zip(new, before, strict=True):
-        assert set(a.obs) == set(b.obs) == {"state", "image"}
+        assert set(a.obs) == {"state", "image", "wrist_image"} and set(b.obs) == {"state", "image"}
         assert np.array_equal(a.obs["image"], b.obs["image"]) and np.array_equal(a.actions, b.actions)
+
+
+def test_the_wrist_camera_sees_from_the_hand():
+    env = gym.make("rss_gym/TabletopGoal-v0", task=0, obs_mode="pixels", image_size=64, wrist_camera=True)
+    obs, _ = env.reset(options={"init_state": 0})
+    assert set(obs) == {"instruction", "image", "wrist_image"} and obs["wrist_image"].shape == (64, 64, 3)
+    assert np.abs(obs["wrist_image"].astype(int) - obs["image"]).mean() > 20  # another viewpoint
+    u = env.unwrapped
+    cam = u.model.camera("wrist").id
+    offset = u.data.cam_xpos[cam] - u.grip_pos()
+    for _ in range(8):  # the camera rides on the hand, and its picture changes more than agentview's
+        moved, *_ = env.step(np.array([0.5, -0.5, -1.0, 0.0]))
+    np.testing.assert_allclose(u.data.cam_xpos[cam] - u.grip_pos(), offset, atol=0.01)  # the hand moved ~20 cm
+    assert u.data.cam_xpos[cam][2] < u.grip_pos()[2] + 0.1  # just above the fingertips
+    wrist = np.abs(moved["wrist_image"].astype(int) - obs["wrist_image"]).mean()
+    agent = np.abs(moved["image"].astype(int) - obs["image"]).mean()
+    assert wrist > agent
+    assert "wrist_image" not in gym.make("rss_gym/TabletopGoal-v0", obs_mode="pixels").observation_space.spaces

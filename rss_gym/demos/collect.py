@@ -40,6 +40,7 @@ def collect_demos(
     workers: int | None = None,
     progress: bool = True,
     env_id: str | None = None,
+    wrist_camera: bool = False,
 ) -> dict:
     """Collect ``episodes_per_task`` successful expert demonstrations of each task into ``out``.
 
@@ -53,7 +54,10 @@ def collect_demos(
     else:  # another rss-gym env (e.g. Meta-World MT10): episodes are told apart by their seed
         name, n_tasks, offset = env_id, (task_count(env_id) if tasks is None else 0), 0
     task_ids = list(range(n_tasks)) if tasks is None else list(tasks)
-    base = EpisodeJob(name, 0, 0, noise=noise, seed=seed, obs_mode=obs_mode, image_size=image_size, env_id=env_id)
+    base = EpisodeJob(
+        name, 0, 0, noise=noise, seed=seed, obs_mode=obs_mode, image_size=image_size, env_id=env_id,
+        wrist_camera=wrist_camera,
+    )  # fmt: skip
     kept: dict[int, list[Episode]] = {t: [] for t in task_ids}
     attempts = {t: 0 for t in task_ids}
     failures = 0
@@ -84,6 +88,7 @@ def collect_demos(
         env_args.update(obs_mode=obs_mode, image_size=image_size)
         if "pixels" in obs_mode:
             env_args["camera"] = "agentview"
+            env_args["wrist_camera"] = wrist_camera
         layout = state_layout() if "state" in obs_mode else None
     n = write_demos(out, episodes, env_args, layout)
     return {"path": str(out), "demos": n, "failed_attempts": failures, "steps": sum(e.length for e in episodes)}

@@ -46,14 +46,18 @@ class Demo:
 ROBOMIMIC_GYM_TYPE = 2  # robomimic.envs.env_base.EnvType.GYM_TYPE
 
 
+WRIST_KEY = "robot0_eye_in_hand_image"  # robomimic's (and LIBERO's) name of the eye-in-hand image
+
+
 def camera_key(key: str, camera: str) -> str:
-    """The file's name of an observation key: robomimic's ``<camera>_image`` for the image."""
-    return f"{camera}_image" if key == "image" else key
+    """The file's name of an observation key: robomimic's ``<camera>_image`` for the image, and
+    ``robot0_eye_in_hand_image`` for the wrist camera's."""
+    return f"{camera}_image" if key == "image" else WRIST_KEY if key == "wrist_image" else key
 
 
 def robomimic_env_args(env_args: dict) -> dict:
     """Our env arguments in robomimic's shape (``env_name``, ``type``, ``env_kwargs``), ours kept."""
-    kwargs = {k: env_args[k] for k in ("obs_mode", "image_size", "camera") if k in env_args}
+    kwargs = {k: env_args[k] for k in ("obs_mode", "image_size", "camera", "wrist_camera") if k in env_args}
     return {"env_name": env_args["env_id"], "type": ROBOMIMIC_GYM_TYPE, "env_kwargs": kwargs, **env_args}
 
 
@@ -79,7 +83,7 @@ def write_demos(
                 g = data.create_group(name)
                 for group, obs in (("obs", ep.obs), ("next_obs", ep.next_obs)):
                     for key, arr in obs.items():
-                        compression = "gzip" if key == "image" else None
+                        compression = "gzip" if key.endswith("image") else None
                         g.create_dataset(f"{group}/{camera_key(key, camera)}", data=arr, compression=compression)
                 if ep.states is not None:
                     g.create_dataset("states", data=ep.states)
@@ -136,7 +140,8 @@ def read_demos(path: str | Path, split: str | None = None, obs_keys: tuple[str, 
         names.sort(key=lambda n: int(n.split("_")[1]))
         for name in names:
             g = f["data"][name]
-            stored = {("image" if k == f"{camera}_image" else k): k for k in g["obs"]}  # older files: "image"
+            names = {f"{camera}_image": "image", WRIST_KEY: "wrist_image"}  # older files: "image"
+            stored = {names.get(k, k): k for k in g["obs"]}
             keys = obs_keys or tuple(stored)
             demos.append(
                 Demo(

@@ -130,14 +130,16 @@ def export_lerobot(demos: str | Path, out: str | Path, fps: int = 25, robot_type
         "meta/episodes/chunk_index": [0] * len(episodes),
         "meta/episodes/file_index": [0] * len(episodes),
     }
-    video_key = f"observation.images.{camera}"
-    if "image" in episodes[0].obs:
+    videos = {key: f"observation.images.{name}" for key, name in (("image", camera), ("wrist_image", "wrist"))}
+    for obs_key, video_key in videos.items():
+        if obs_key not in episodes[0].obs:
+            continue
         path = out / "videos" / video_key / f"{CHUNK}.mp4"
         with VideoWriter(path, fps=fps) as video:
             for d in episodes:
-                for frame in d.obs["image"]:
+                for frame in d.obs[obs_key]:
                     video.write(frame)
-        h, w = episodes[0].obs["image"].shape[1:3]
+        h, w = episodes[0].obs[obs_key].shape[1:3]
         features[video_key] = {
             "dtype": "video",
             "shape": [h, w, 3],
@@ -153,7 +155,7 @@ def export_lerobot(demos: str | Path, out: str | Path, fps: int = 25, robot_type
                 "has_audio": False,
             },
         }
-        pixels = np.concatenate([d.obs["image"] for d in episodes]).astype(np.float64) / 255.0
+        pixels = np.concatenate([d.obs[obs_key] for d in episodes]).astype(np.float64) / 255.0
         per_channel = _stats(pixels.reshape(-1, 3))
         stats[video_key] = {k: [[[v]] for v in vals] if k != "count" else vals for k, vals in per_channel.items()}
         episode_columns[f"videos/{video_key}/chunk_index"] = [0] * len(episodes)
@@ -197,7 +199,7 @@ def export_lerobot(demos: str | Path, out: str | Path, fps: int = 25, robot_type
         "splits": {"train": f"0:{len(episodes)}"},
         "data_path": "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet",
         "video_path": "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
-        if video_key in features
+        if any(v in features for v in videos.values())
         else None,
         "features": features,
     }

@@ -29,6 +29,7 @@ class EpisodeJob:
     frames: bool = False
     frame_size: int = 256
     env_id: str | None = None  # an env other than a Tabletop suite (then ``suite`` is only a label)
+    wrist_camera: bool = False  # pixel modes: also the eye-in-hand image
 
 
 @dataclass
@@ -57,7 +58,7 @@ def _env(job: EpisodeJob):
     import rss_gym  # noqa: F401  (registers the envs in worker processes)
     from rss_gym.tasks import suite
 
-    key = (job.env_id, job.suite, job.obs_mode, job.image_size, job.frames, job.frame_size)
+    key = (job.env_id, job.suite, job.obs_mode, job.image_size, job.frames, job.frame_size, job.wrist_camera)
     if key not in _ENVS:
         if job.env_id is not None:
             _ENVS[key] = gym.make(job.env_id, render_mode="rgb_array" if job.frames else None)
@@ -66,6 +67,7 @@ def _env(job: EpisodeJob):
                 suite(job.suite).env_id,
                 obs_mode=job.obs_mode,
                 image_size=job.image_size,
+                wrist_camera=job.wrist_camera,
                 render_mode="rgb_array" if job.frames else None,
                 render_size=(job.frame_size, job.frame_size),
             )

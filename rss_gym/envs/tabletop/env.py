@@ -14,7 +14,7 @@ from gymnasium import spaces
 
 from rss_gym.envs.tabletop import conditions
 from rss_gym.envs.tabletop.layout import Layout, sample_layout
-from rss_gym.envs.tabletop.scene import TABLE_TOP, catalogue, object_spec, scene_xml
+from rss_gym.envs.tabletop.scene import TABLE_TOP, catalogue, object_spec, scene_model
 from rss_gym.instruction_space import instruction_space
 from rss_gym.tasks import Task, find_task
 from rss_gym.tasks import suite as get_suite
@@ -24,7 +24,8 @@ from rss_gym.tasks.catalog import ROLE_OBJECTS
 OBS_MODES = ("state", "pixels", "state+pixels")
 REWARD_TYPES = ("sparse", "dense")
 SPLITS = ("all", "train", "heldout")
-CAMERAS = ("agentview", "sideview")  # agentview faces the robot from across the table, as LIBERO's
+# agentview faces the robot from across the table, as LIBERO's; wrist is the eye-in-hand camera
+CAMERAS = ("agentview", "sideview", "wrist")
 
 N_SUBSTEPS = 10  # physics steps of 4 ms per env step: 25 Hz control, as gymnasium-robotics Fetch
 MAX_DELTA = 0.05  # metres of end-effector motion per unit of action, as Fetch
@@ -78,7 +79,8 @@ class TabletopEnv(gym.Env):
 
     Observations are a dict: ``"instruction"`` (the task's canonical instruction), ``"state"``
     (float32, see :attr:`state_layout`) and, with ``obs_mode="pixels"`` or ``"state+pixels"``,
-    ``"image"`` (uint8, HxWx3). Actions are ``[dx, dy, dz, gripper]`` in [-1, 1]: end-effector
+    ``"image"`` (uint8, HxWx3, from ``camera``) and with ``wrist_camera=True`` also
+    ``"wrist_image"``, from the eye-in-hand camera (LIBERO-style policies read both). Actions are ``[dx, dy, dz, gripper]`` in [-1, 1]: end-effector
     motion of up to 5 cm per step and the gripper opening (+1 opens, -1 closes).
 
     ``task`` fixes the task (index, id or instruction); by default each reset samples one from
@@ -106,6 +108,7 @@ class TabletopEnv(gym.Env):
         camera: str = "agentview",
         render_mode: str | None = None,
         render_size: tuple[int, int] = (256, 256),
+        wrist_camera: bool = False,
     ):
         self.suite = get_suite(suite)
         if obs_mode not in OBS_MODES:
@@ -119,13 +122,14 @@ class TabletopEnv(gym.Env):
         if camera not in CAMERAS:
             raise ValueError(f"unknown camera {camera!r}; valid cameras: {list(CAMERAS)}")
         self.obs_mode, self.reward_type, self.render_mode, self.camera = obs_mode, reward_type, render_mode, camera
+        self.wrist_camera = bool(wrist_camera)
         self.image_size = (image_size, image_size) if isinstance(image_size, int) else tuple(image_size)
         self.render_size = tuple(render_size)
         self.fixed_task = find_task(self.suite.name, task) if task is not None else None
         self.task_pool = [t for t in self.suite.tasks if split == "all" or t.split == split]
 
         self.object_names = list(self.suite.objects)
-        self.model = mujoco.MjModel.from_xml_string(scene_xml(self.object_names, self.suite.zones))
+        self.model = scene_model(self.object_names, self.suite.zones)
         self.data = mujoco.MjData(self.model)
         self._ids(self.model)
         mocap_body = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, "robot0:mocap")
@@ -139,6 +143,8 @@ class TabletopEnv(gym.Env):
             obs_spaces["state"] = spaces.Box(-np.inf, np.inf, (n_state,), np.float32)
         if "pixels" in obs_mode:
             obs_spaces["image"] = spaces.Box(0, 255, (*self.image_size, 3), np.uint8)
+            if self.wrist_camera:
+                obs_spaces["wrist_image"] = spaces.Box(0, 255, (*self.image_size, 3), np.uint8)
         self.observation_space = spaces.Dict(obs_spaces)
         self.action_space = spaces.Box(-1.0, 1.0, (4,), np.float32)
 
@@ -273,11 +279,11 @@ class TabletopEnv(gym.Env):
         ]
         return np.concatenate([np.asarray(p, dtype=np.float64).ravel() for p in parts]).astype(np.float32)
 
-    def _image(self) -> np.ndarray:
+    def _image(self, camera: str | None = None) -> np.ndarray:
         if self._image_renderer is None:
             h, w = self.render_size
             self._image_renderer = mujoco.Renderer(self.model, h, w)
-        self._image_renderer.update_scene(self.data, camera=self.camera)
+        self._image_renderer.update_scene(self.data, camera=camera or self.camera)
         frame = self._image_renderer.render()
         if frame.shape[:2] != self.image_size:
             frame = cv2.resize(frame, self.image_size[::-1], interpolation=cv2.INTER_AREA)
@@ -289,6 +295,8 @@ class TabletopEnv(gym.Env):
             obs["state"] = self._state()
         if "pixels" in self.obs_mode:
             obs["image"] = self._image()
+            if self.wrist_camera:
+                obs["wrist_image"] = self._image("wrist")
         return obs
 
     def _info(self, success: bool) -> dict[str, Any]:

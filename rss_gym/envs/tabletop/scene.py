@@ -9,6 +9,7 @@ from functools import cache
 from importlib import resources
 from pathlib import Path
 
+import mujoco
 import yaml
 
 TABLE_CENTER = (1.3, 0.75)
@@ -203,3 +204,18 @@ def scene_xml(object_names: list[str], zones: dict[str, tuple[float, float]]) ->
               name="robot0:r_gripper_finger_joint" user="1"/>
   </actuator>
 </mujoco>"""
+
+
+# The eye-in-hand camera, in the gripper link's frame: behind and above the fingertips, looking
+# down past them and a little ahead (robosuite's and LIBERO's robot0_eye_in_hand, for this hand).
+WRIST_CAMERA = {"pos": [-0.03, 0.0, -0.06], "xyaxes": [0.0, 1.0, 0.0, -0.25, 0.0, -1.0], "fovy": 75.0}
+
+
+def scene_model(object_names: list[str], zones: dict[str, tuple[float, float]]) -> mujoco.MjModel:
+    """The compiled scene of :func:`scene_xml`, with the ``wrist`` camera on the gripper."""
+    spec = mujoco.MjSpec.from_string(scene_xml(object_names, zones))
+    camera = spec.body("robot0:gripper_link").add_camera(name="wrist", pos=WRIST_CAMERA["pos"])
+    camera.alt.type = mujoco.mjtOrientation.mjORIENTATION_XYAXES
+    camera.alt.xyaxes = WRIST_CAMERA["xyaxes"]
+    camera.fovy = WRIST_CAMERA["fovy"]
+    return spec.compile()
