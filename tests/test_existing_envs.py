@@ -133,3 +133,23 @@ def test_composed_envs_declare_render_modes_and_render(env_id):
     frame = env.render()
     assert frame.ndim == 3 and frame.shape[2] == 3 and frame.std() > 0
     env.close()
+
+
+@pytest.mark.parametrize("mode", ["pixels", "state+pixels"])
+def test_fetch_lang_envs_have_the_pixel_observation_modes(mode):
+    env = gym.make("rss_gym/FetchPickAndPlaceLang-v0", obs_mode=mode, image_size=48)
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=0)
+    keys = {"instruction", "image"} | ({"observation", "achieved_goal"} if mode == "state+pixels" else set())
+    assert set(obs) == keys and obs["image"].shape == (48, 48, 3) and obs["image"].dtype == np.uint8
+    expert = rss_gym.expert(env)
+    expert.reset()
+    first = obs["image"]
+    for _ in range(10):
+        obs, *_ = env.step(expert.act(obs))
+    assert np.abs(obs["image"].astype(int) - first).mean() > 0.5  # the picture follows the robot
+    env.close()
+    with pytest.raises(ValueError, match="unknown obs_mode 'rgb'"):
+        gym.make("rss_gym/FetchPushLang-v0", obs_mode="rgb")
+    with pytest.raises(ValueError, match="unknown camera 'top'.*external_camera_0"):
+        gym.make("rss_gym/FetchPushLang-v0", obs_mode="pixels", camera="top")

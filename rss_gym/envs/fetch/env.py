@@ -11,11 +11,13 @@ import gymnasium as gym
 import numpy as np
 import yaml
 
+from rss_gym.envs.camera_image import CameraImage
 from rss_gym.envs.composed import ComposedEnv
 from rss_gym.envs.task_choice import task_index
 from rss_gym.wrappers.language_conditioned import LanguageConditioned
 
 BASES = ("FetchReach", "FetchPush", "FetchPickAndPlace", "FetchSlide")
+OBS_MODES = ("state", "pixels", "state+pixels")
 
 
 @cache
@@ -79,15 +81,28 @@ class FetchLangEnv(ComposedEnv):
     """``rss_gym/<base>Lang-v0``: the goal is a named region of the table, said only in the instruction.
 
     The observation is ``{"observation", "achieved_goal", "instruction"}`` (plus ``"desired_goal"``
-    with ``keep_goal=True``); ``info["is_success"]`` is the Fetch env's own success, and the
+    with ``keep_goal=True``); ``obs_mode="state+pixels"`` adds ``"image"`` from ``camera`` (one of
+    the Fetch model's: ``external_camera_0`` by default, ``gripper_camera_rgb``, ``head_camera_rgb``),
+    and ``"pixels"`` keeps only the image and the instruction; ``info["is_success"]`` is the Fetch env's own success, and the
     episode ends there. ``task`` fixes the region (index or name); by default each reset draws one.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 25}  # gymnasium-robotics Fetch's
 
-    def __init__(self, base: str, task: int | str | None = None, keep_goal: bool = False, **kwargs):
+    def __init__(
+        self,
+        base: str,
+        task: int | str | None = None,
+        keep_goal: bool = False,
+        obs_mode: str = "state",
+        image_size: int = 128,
+        camera: str = "external_camera_0",
+        **kwargs,
+    ):
         if base not in BASES:
             raise ValueError(f"unknown Fetch env {base!r}; valid: {list(BASES)}")
+        if obs_mode not in OBS_MODES:
+            raise ValueError(f"unknown obs_mode {obs_mode!r}; valid obs modes: {list(OBS_MODES)}")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             import gymnasium_robotics
@@ -100,5 +115,7 @@ class FetchLangEnv(ComposedEnv):
             drop_keys=() if keep_goal else ("desired_goal",),
             terminate_on_success=True,
         )
+        if "pixels" in obs_mode:
+            chain = CameraImage(chain, fetch, image_size, camera, keep_state=obs_mode == "state+pixels")
         super().__init__(chain, fetch)
         self.base = base
