@@ -175,13 +175,14 @@ class LanguagePolicy(nn.Module):
         raise NotImplementedError
 
     @torch.no_grad()
-    def act(self, obs: Mapping[str, Any], model: nn.Module | None = None) -> np.ndarray:
+    def act(self, obs: Mapping[str, Any], model: nn.Module | None = None, **call: Any) -> np.ndarray:
         """Actions for env observations (one, or a batch from a vector env) as a numpy array.
 
-        ``model`` is what to call instead of the policy itself, e.g. its ``ResidualSteering``.
+        ``model`` is what to call instead of the policy itself, e.g. its ``ResidualSteering``;
+        ``call`` goes to that call (a flow policy's ``steps``).
         """
         batch, single = as_batch(obs, self.obs_keys)
-        out = self.to_action((model or self)(batch)).clamp(-1.0, 1.0).cpu().numpy()
+        out = self.to_action((model or self)(batch, **call)).clamp(-1.0, 1.0).cpu().numpy()
         return out[0] if single else out
 
 

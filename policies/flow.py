@@ -57,8 +57,9 @@ class FlowPolicy(LanguagePolicy):
             x = x + dt * velocity_fn(x, t, obs)
         return x
 
-    def forward(self, obs, noise: torch.Tensor | None = None) -> torch.Tensor:
-        return self.sample(obs, noise=noise)
+    def forward(self, obs, noise: torch.Tensor | None = None, steps: int | None = None) -> torch.Tensor:
+        """A sampled action chunk; ``steps`` Euler steps (default: ``config.flow_steps``)."""
+        return self.sample(obs, noise=noise, steps=steps)
 
     def loss(self, obs, actions: torch.Tensor) -> torch.Tensor:
         x1 = actions

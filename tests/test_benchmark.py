@@ -397,3 +397,28 @@ def test_evaluate_and_rss_gym_eval_run_the_same_episodes(tmp_path):
         ]
     m2, m6 = (sorted(r["seed"] for r in rows if r["perturbation"] == p) for p in ("M2", "M6"))
     assert m2 != m6  # parameters are part of the episode's identity
+
+
+def test_flow_steps_reach_the_call_and_leave_the_cached_policy_as_it_is():
+    import torch
+    from rss_gym.policies import PolicyConfig, build_policy
+
+    from rss_gym.benchmark.policy_source import Actor
+
+    policy = build_policy(PolicyConfig(head="flow", state_dim=184, horizon=4, hidden=32, flow_steps=10)).eval()
+    actor = Actor(policy)
+    batch = {"state": np.random.default_rng(0).normal(size=(3, 184)).astype(np.float32), "instruction": ["a", "b", "c"]}
+    counted = []
+    velocity = policy.velocity
+    policy.velocity = lambda *a, **k: counted.append(1) or velocity(*a, **k)
+    for steps in (2, 5):
+        counted.clear()
+        torch.manual_seed(0)
+        actor.act_fn(1.0, flow_steps=steps)(batch)
+        assert len(counted) == steps
+    assert policy.config.flow_steps == 10  # a worker's cached policy is not changed
+    counted.clear()
+    actor.act_fn(1.5, flow_steps=3)(batch)  # steered: one doubled velocity call per step
+    assert len(counted) == 3 and policy.config.flow_steps == 10
+    with pytest.raises(ValueError, match="needs a flow policy"):
+        Actor(build_policy(PolicyConfig(head="gaussian", state_dim=184, hidden=32))).act_fn(1.0, flow_steps=2)

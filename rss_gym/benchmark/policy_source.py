@@ -85,21 +85,19 @@ class Actor:
         from rss_gym.wrappers import ResidualSteering
 
         p = self.policy
-        if flow_steps is not None:
-            config = getattr(p, "config", None)
-            if config is None or not hasattr(config, "flow_steps"):
-                raise ValueError(
-                    f"flow_steps={flow_steps} needs a flow policy (config.flow_steps); got {type(p).__name__}"
-                )
-            config.flow_steps = int(flow_steps)
+        call: dict[str, Any] = {}
+        if flow_steps is not None:  # passed with each call: the policy itself is left as it is
+            if not callable(getattr(p, "sample", None)):
+                raise ValueError(f"flow_steps={flow_steps} needs a flow policy (with sample()); got {type(p).__name__}")
+            call["steps"] = int(flow_steps)
         model = ResidualSteering(p, gamma=gamma) if gamma != 1.0 else p
         if hasattr(p, "act") and hasattr(p, "obs_keys"):  # an rss-gym LanguagePolicy
-            return lambda batch: p.act(batch, model=model)
+            return lambda batch: p.act(batch, model=model, **call)
         from rss_gym.policies.base import as_batch
 
         @torch.no_grad()
         def act(batch: dict[str, Any]) -> np.ndarray:
-            out = model(as_batch(batch, [k for k in batch if k != "instruction"])[0])
+            out = model(as_batch(batch, [k for k in batch if k != "instruction"])[0], **call)
             if isinstance(out, torch.distributions.Distribution):
                 out = out.mean
             return torch.as_tensor(out).clamp(-1.0, 1.0).cpu().numpy()
