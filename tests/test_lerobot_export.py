@@ -10,27 +10,15 @@ import pytest
 from click.testing import CliRunner
 
 from rss_gym.cli import main
-from rss_gym.demos import collect_demos, read_demos
+from rss_gym.demos import read_demos
 
 
 @pytest.fixture(scope="module")
-def export(tmp_path_factory):
-    root = tmp_path_factory.mktemp("lerobot")
-    demos = root / "goal.hdf5"
-    collect_demos(
-        "goal",
-        demos,
-        2,
-        tasks=[0, 7],
-        workers=1,
-        obs_mode="state+pixels",
-        image_size=32,
-        progress=False,
-        wrist_camera=True,
-    )
-    result = CliRunner().invoke(main, ["export-lerobot", str(demos), "--out", str(root / "ds")])
+def export(camera_demos, tmp_path_factory):
+    out = tmp_path_factory.mktemp("lerobot") / "ds"
+    result = CliRunner().invoke(main, ["export-lerobot", str(camera_demos), "--out", str(out)])
     assert result.exit_code == 0, result.output
-    return demos, root / "ds"
+    return camera_demos, out
 
 
 def test_info_and_the_frames_match_the_format_and_the_demos(export):

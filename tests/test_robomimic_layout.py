@@ -7,24 +7,12 @@ import h5py
 import numpy as np
 import pytest
 
-from rss_gym.demos import collect_demos, read_demos
+from rss_gym.demos import read_demos
 
 
 @pytest.fixture(scope="module")
-def collected(tmp_path_factory):
-    path = tmp_path_factory.mktemp("demos") / "goal.hdf5"
-    collect_demos(
-        "goal",
-        path,
-        1,
-        tasks=[0, 7],
-        workers=1,
-        obs_mode="state+pixels",
-        image_size=32,
-        progress=False,
-        wrist_camera=True,
-    )
-    return path
+def collected(camera_demos):
+    return camera_demos
 
 
 def test_the_file_has_robomimics_layout(collected):
@@ -54,7 +42,7 @@ def test_the_file_has_robomimics_layout(collected):
 
 def test_a_recorded_state_restores_the_same_observation(collected):
     with h5py.File(collected) as f:
-        g = f["data/demo_1"]
+        g = f["data/demo_2"]
         task, init = int(g.attrs["task_index"]), int(g.attrs["init_state"])
         states, observed = g["states"][()], g["obs/state"][()]
     env = gym.make("rss_gym/TabletopGoal-v0")
