@@ -310,10 +310,6 @@ def benchmark(preset, config_path, name, runs, resume, backend, address, workers
     click.echo(f"report: {report}")
 
 
-def _csv(value: str, cast=str) -> list:
-    return [cast(v.strip()) for v in value.split(",") if v.strip()]
-
-
 @main.command("eval")
 @click.option("--policy", "source", required=True, help="checkpoint dir, sb3:FILE.zip, or module:function")
 @click.option("--suites", "suite_names", default="goal", show_default=True, help="comma-separated suites or 'all'")
@@ -321,6 +317,7 @@ def _csv(value: str, cast=str) -> list:
     "--perturbations",
     default="Origin,Blank,M4,Simple",
     show_default=True,
+    type=_List(str, "label"),
     help="column labels (Origin, M2, R1, ...) or specs",
 )
 @click.option(
@@ -379,7 +376,7 @@ def eval_(
     if ":" not in source or Path(source).is_dir():
         source = str(Path(source.removeprefix("ckpt:")).resolve())
     load_actor(source)  # fail here, with its message, rather than in every worker
-    labels, gamma_list = _csv(perturbations), gammas
+    labels, gamma_list = perturbations, gammas
     rewrite = _rewrite_source(rewrites, rewrites_model, rewrites_key_env)
     units = eval_units(
         source, _suites(suite_names), labels, gamma_list, episodes, seed, batch, flow_steps, rewrites=rewrite

@@ -102,7 +102,7 @@ class ResidualSteering:
         self.start, self.stop, self.schedule, self.adaptive = start, stop, schedule, adaptive
         self.progress = progress or (lambda t: float(torch.as_tensor(t, dtype=torch.float32).mean()))
         self.batched, self.diagnostics = batched, diagnostics
-        self._takes_doubled: bool | None = None  # whether the policy answers a 2B batch in full (checked once)
+        self._doubled_checked = False  # whether the first answer to a 2B batch was looked at
         self.identity = 1.0 if formulation == "null" else 0.0
         self.last: SteeringOutput | None = None
         self.calls = 0  # forwards of the wrapped function, for measuring
@@ -235,18 +235,18 @@ class ResidualSteering:
             self._put(where, d_args, d_kwargs, self._cat(instruction, null))
             self.calls += 1
             out = fn(*d_args, **d_kwargs)  # the policy's own errors reach the caller, as they are
-            if self._takes_doubled is None:  # checked once, on the first call: did it answer all 2B?
+            if not self._doubled_checked:  # checked once, on the first call: did it answer all 2B?
+                self._doubled_checked = True
                 first = first_tensor(out)
                 got = None if first is None or first.dim() == 0 else first.shape[0]
-                self._takes_doubled = got == 2 * b
-                if not self._takes_doubled:
+                if got != 2 * b:
                     log.warning(
                         "the policy answered a doubled batch of %d with a batch of %s: steering with two calls",
                         2 * b,
                         got,
                     )
                     self.batched = False
-            if self._takes_doubled:
+            if self.batched:
                 return combine_fn(out, b)
         self.calls += 2
         cond = fn(*args, **kwargs)

@@ -35,7 +35,7 @@ PERTURBATION_LABELS = {
 TRAININGS = ("plain", "mcsi")
 OBFUSCATED_LABELS = ("R0", "R1", "R2", "R3", "R4")  # Table 2; the other labels belong to Table 1
 # The columns a rewrite source other than the grammar provides, and their variants in its table.
-REWRITE_VARIANTS = {"Multi": "multi", **{label: label.lower() for label in OBFUSCATED_LABELS}}
+REWRITE_VARIANTS = {**{label: label.lower() for label in OBFUSCATED_LABELS}, "Multi": "multi"}
 METHODS = ("base", "+RAS", "+MCSI", "+RAS & MCSI")
 
 

@@ -88,10 +88,7 @@ class Unit:
     rewrites: dict[str, dict] = field(default_factory=dict)  # rewrite tables its episodes draw on, by source
 
     def method(self) -> str:
-        steered = self.gamma != 1.0
-        if self.training == "mcsi":
-            return "+RAS & MCSI" if steered else "+MCSI"
-        return "+RAS" if steered else "base"
+        return method_label(self.training == "mcsi", self.gamma)
 
 
 def _chunked(prefix: str, episodes: list[Episode], experiments: dict, batch: int, **fields: Any) -> list[Unit]:
@@ -207,7 +204,7 @@ def build_units(config: dict[str, Any], policy_dir: str) -> list[Unit]:
             add("flow_steps", f["suite"], destructive, [("flow", gamma)], eps_default, flow_steps=int(n))
     if ex.get("teacher"):
         t = ex["teacher"]
-        policies = [(p, g) for p, g in method_policies(gamma) if method_label(p, g) in t["methods"]]
+        policies = [(p, g) for p, g in method_policies(gamma) if method_label(p == "mcsi", g) in t["methods"]]
         for source in t["sources"]:
             add(
                 "teacher",
@@ -258,10 +255,10 @@ def build_units(config: dict[str, Any], policy_dir: str) -> list[Unit]:
     return [with_tables(u, tables) for u in units]
 
 
-def method_label(policy: str, gamma: float) -> str:
-    """The method a shared policy (``base`` or ``mcsi``) at ``gamma`` stands for in the tables."""
+def method_label(mcsi: bool, gamma: float) -> str:
+    """The method a policy (MCSI-trained or not) at ``gamma`` stands for in the tables."""
     steered = gamma != 1.0
-    if policy == "mcsi":
+    if mcsi:
         return "+RAS & MCSI" if steered else "+MCSI"
     return "+RAS" if steered else "base"
 
@@ -274,9 +271,10 @@ def rewrite_spec(label: str, source: str = GRAMMAR) -> str:
     return f"rewrite:source={source},variant={REWRITE_VARIANTS[label]}"
 
 
-def _source_of(spec: str) -> str | None:
-    from_spec = dict(parse_spec(spec))
-    return (from_spec.get("rewrite") or {}).get("source")
+def _table_rewrite(spec: str) -> dict | None:
+    """The ``rewrite`` step's parameters of a spec when it draws on a table (not the grammar)."""
+    params = dict(parse_spec(spec)).get("rewrite")
+    return params if params and params.get("source", GRAMMAR) != GRAMMAR else None
 
 
 def rewrite_tables(config: dict[str, Any], episodes) -> dict[str, dict]:
@@ -284,10 +282,8 @@ def rewrite_tables(config: dict[str, Any], episodes) -> dict[str, dict]:
     before any episode runs, a missing instruction or variant is an error naming it."""
     needed: dict[str, dict[str, set]] = defaultdict(lambda: defaultdict(set))
     for ep in episodes:
-        name = _source_of(ep.spec)
-        if name and name != GRAMMAR:
-            variant = dict(parse_spec(ep.spec))["rewrite"]["variant"]
-            needed[name][get_tasks(ep.suite)[ep.task].instruction].add(variant)
+        if params := _table_rewrite(ep.spec):
+            needed[params["source"]][get_tasks(ep.suite)[ep.task].instruction].add(params["variant"])
     defined = config.get("rewrites") or {}
     out = {}
     for name, by_instruction in needed.items():
@@ -299,7 +295,7 @@ def rewrite_tables(config: dict[str, Any], episodes) -> dict[str, dict]:
 
 def with_tables(unit: Unit, tables: dict[str, dict]) -> Unit:
     """``unit`` carrying the rewrite tables its episodes draw on (and only those)."""
-    names = sorted({n for e in unit.episodes if (n := _source_of(e.spec)) and n != GRAMMAR})
+    names = sorted({p["source"] for e in unit.episodes if (p := _table_rewrite(e.spec))})
     return replace(unit, rewrites={n: tables[n] for n in names}) if names else unit
 
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from rss_gym.benchmark.config import METHODS
 from rss_gym.benchmark.report import (
-    METHODS,
     TRAININGS,
     Tally,
     columns_for,

@@ -15,10 +15,10 @@ from collections.abc import Callable, Hashable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from rss_gym.benchmark.config import METHODS, REWRITE_VARIANTS
 from rss_gym.benchmark.results import read_rows
 from rss_gym.benchmark.stats import newcombe_diff, wilson
 
-METHODS = ("base", "+RAS", "+MCSI", "+RAS & MCSI")
 STEERED = frozenset({"+RAS", "+RAS & MCSI"})
 SUITES = ("spatial", "object", "goal", "long")
 TRAININGS = ("plain", "mcsi")
@@ -316,7 +316,7 @@ def _gamma_section(rows: list[dict], meta: dict) -> list[str]:
     return lines
 
 
-REWRITE_COLUMNS = ("R0", "R1", "R2", "R3", "R4", "Multi")
+REWRITE_COLUMNS = tuple(REWRITE_VARIANTS)  # R0-R4, Multi
 
 
 def source_of(row: dict) -> str:

@@ -25,7 +25,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from rss_gym.demos.hdf5 import read_demos
+from rss_gym.demos.hdf5 import env_args, read_demos
 from rss_gym.video import VideoWriter
 
 CODEBASE_VERSION = "v3.0"
@@ -69,8 +69,7 @@ def export_lerobot(demos: str | Path, out: str | Path, fps: int = 25, robot_type
     episodes = read_demos(demos)
     if not episodes:
         raise ValueError(f"{demos} holds no demonstrations")
-    with h5py.File(demos, "r") as f:
-        camera = json.loads(f["data"].attrs["env_args"]).get("camera", "agentview")
+    camera = env_args(demos).get("camera", "agentview")
     if out.exists():
         shutil.rmtree(out)
     (out / "meta" / "episodes" / "chunk-000").mkdir(parents=True)

@@ -31,7 +31,6 @@ from rss_gym.language.teachers.base import VARIANTS
 GRAMMAR = "grammar"
 #: Tables that ship with rss-gym, by source name.
 PACKAGED = {"handwritten": Path(__file__).with_name("rewrites") / "goal_handwritten.yaml"}
-KINDS = ("grammar", "file", "http")
 HTTP_KEYS = ("base_url", "model", "api_key_env", "k", "timeout", "retries", "min_similarity")
 #: An endpoint's rewrites are kept when their MiniLM similarity to the instruction reaches this: the
 #: packaged hand-written rewrites, all valid, score 0.47 and more (R2's descriptions the lowest).
@@ -115,19 +114,16 @@ def rewrite_table(
             shown = "; ".join(missing[:6]) + (f"; and {len(missing) - 6} more" if len(missing) > 6 else "")
             raise ValueError(f"rewrite source {source.describe()} has no rewrites for {shown}")
         return out
-    h = dict(source.http)
-    k, threshold = int(h.pop("k")), h.pop("min_similarity")
-    teacher = OpenAITeacher(**h)
-    if threshold is not None:  # drop answers that drifted from the task (null: keep every valid answer)
-        teacher = SimilarityFilter(teacher, float(threshold))
+    teacher, k = source_teacher(source), int(dict(source.http)["k"])
     return {
         text: {v: teacher.paraphrases(text, k, variant=v) for v in variants} for text in dict.fromkeys(instructions)
     }
 
 
 def source_teacher(source: RewriteSource) -> Teacher:
-    """The source as an MCSI teacher: its ``multi`` paraphrases (the grammar: its train partition,
-    which evaluation rewrites never draw on)."""
+    """The source as a teacher; as MCSI's, its ``multi`` paraphrases (the grammar: its train
+    partition, which evaluation rewrites never draw on). An endpoint's answers that drifted from
+    the task are dropped (``min_similarity``; null keeps every valid answer)."""
     if source.kind == GRAMMAR:
         return GrammarTeacher("train")
     if source.kind == "file":
