@@ -7,6 +7,11 @@ of the task, squared error, Adam, the batch gathered from tensors. ``train_bc`` 
 encoder, FiLM, the Gaussian head's scale, condition dropout, EMA, gradient clipping and the
 schedule; with ``--mcsi-k`` it also times an MCSI step as the quick preset takes it (one of the K
 points of each sample's neighbourhood drawn per step, ``--mcsi-draws 1``, on the same batch).
+``--precisions fp32,bf16`` times each precision side by side (``TrainConfig.precision``), and
+``--pointer`` the benchmark's policy with the pointer, e.g. at its batch of 1024:
+
+    python benchmarks/train_speed.py --batch 1024 --pointer --precisions fp32,bf16 --mcsi-k 0
+
 Rounds are interleaved and the table reports medians of steps/s and of the per-round ratio.
 Demonstrations of the Goal suite are collected into ``runs/demos/`` if missing.
 """
@@ -26,6 +31,7 @@ import torch  # noqa: E402
 from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, train_bc  # noqa: E402
 
 from rss_gym.demos import DemoDataset, collect_demos  # noqa: E402
+from rss_gym.envs.tabletop.env import state_slots  # noqa: E402
 
 
 def bare_loop(data: DemoDataset, steps: int, batch: int) -> float:
@@ -57,13 +63,23 @@ def bare_loop(data: DemoDataset, steps: int, batch: int) -> float:
     return time.perf_counter() - start
 
 
-def library(data: DemoDataset, steps: int, batch: int, text_encoder: str, mcsi_k: int = 0, draws: int = 0) -> float:
+def library(
+    data: DemoDataset,
+    steps: int,
+    batch: int,
+    text_encoder: str,
+    mcsi_k: int = 0,
+    draws: int = 0,
+    precision: str = "auto",
+    pointer: bool = False,
+) -> float:
     """Seconds for ``steps`` steps of ``train_bc`` (its setup included: a few tens of ms)."""
     state_dim = data.demos[0].obs["state"].shape[1]
-    policy = build_policy(PolicyConfig(head="gaussian", state_dim=state_dim, text_encoder=text_encoder))
+    slots = state_slots() if pointer else None
+    policy = build_policy(PolicyConfig(head="gaussian", state_dim=state_dim, text_encoder=text_encoder, slots=slots))
     policy.text(sorted({d.instruction for d in data.demos}))  # a frozen encoder's cache, as in any real run
     start = time.perf_counter()
-    config = TrainConfig(steps=steps, batch_size=batch, mcsi_k=mcsi_k, mcsi_draws=draws, warmup=10)
+    config = TrainConfig(steps=steps, batch_size=batch, mcsi_k=mcsi_k, mcsi_draws=draws, warmup=10, precision=precision)
     train_bc(policy, data, config, progress=False)
     return time.perf_counter() - start
 
@@ -77,24 +93,31 @@ def main() -> None:
     parser.add_argument("--mcsi-k", type=int, default=4)
     parser.add_argument("--mcsi-draws", type=int, default=1)
     parser.add_argument("--demos", default="runs/demos/goal_20demos_noise0.1_seed0.hdf5")
+    parser.add_argument("--precisions", default="auto", help="TrainConfig.precision values, e.g. fp32,bf16")
+    parser.add_argument("--pointer", action="store_true", help="the policy with the pointer (as the benchmark's)")
     args = parser.parse_args()
     torch.set_num_threads(max(1, os.cpu_count() or 1))
     if not Path(args.demos).exists():
         collect_demos("goal", args.demos, 20, noise=0.1, seed=0, progress=False)
     data = DemoDataset(args.demos)
     runs = {"bare MLP loop (state + task one-hot)": lambda: bare_loop(data, args.steps, args.batch)}
+    precisions = args.precisions.split(",")
     for enc in args.text_encoders.split(","):
-        runs[f"train_bc, {enc}"] = lambda e=enc: library(data, args.steps, args.batch, e)
-        if args.mcsi_k:
-            runs[f"train_bc, {enc}, MCSI K={args.mcsi_k}, {args.mcsi_draws} drawn"] = lambda e=enc: library(
-                data, args.steps, args.batch, e, args.mcsi_k, args.mcsi_draws
-            )
+        for prec in precisions:
+            tag = f", {prec}" if len(precisions) > 1 else ""
+            common = {"precision": prec, "pointer": args.pointer}
+            runs[f"train_bc, {enc}{tag}"] = lambda e=enc, c=common: library(data, args.steps, args.batch, e, **c)
+            if args.mcsi_k:
+                runs[f"train_bc, {enc}{tag}, MCSI K={args.mcsi_k}, {args.mcsi_draws} drawn"] = lambda e=enc, c=common: (
+                    library(data, args.steps, args.batch, e, args.mcsi_k, args.mcsi_draws, **c)
+                )
     seconds: dict[str, list[float]] = {k: [] for k in runs}
     for _ in range(args.rounds):
         for name, fn in runs.items():
             seconds[name].append(fn())
     bare = seconds[next(iter(runs))]
-    print(f"{len(data)} samples, batch {args.batch}, {args.steps} steps, {torch.get_num_threads()} threads")
+    pointer = ", pointer" if args.pointer else ""
+    print(f"{len(data)} samples, batch {args.batch}{pointer}, {args.steps} steps, {torch.get_num_threads()} threads")
     print("| loop | steps/s | time per step vs bare (median of per-round ratios) |")
     print("|---|---:|---:|")
     for name, secs in seconds.items():

@@ -41,8 +41,8 @@ class TrainConfig:
     mcsi_draws: int = 0
     teacher: str = "grammar"
     # Matrix products in bfloat16 (autocast; weights, optimizer and loss stay float32) on a CPU with
-    # native bf16 (AMX or AVX512-BF16), where "auto" uses it: the products run 1.6x faster, a whole
-    # step at batch 1024 with the pointer about 1.1x (nothing measurable at batch 256).
+    # native bf16 (AMX or AVX512-BF16), where "auto" uses it. benchmarks/train_speed.py measured a
+    # step at batch 1024 with the pointer 1.16x faster, and at batch 256 slower (use "fp32" there).
     precision: str = "auto"  # auto | bf16 | fp32
     seed: int = 0
     log_dir: str | None = None

@@ -134,3 +134,13 @@ def test_an_endpoint_answer_that_drifts_from_the_task_is_dropped(tmp_path, monke
         assert dict(source.http)["min_similarity"] == 0.4
         assert rewrite_table(source, GOAL[:1], ["r0"]) == {GOAL[0]: {"r0": ["set the red cube down onto the plate"]}}
         assert len(srv.requests) == 2  # the drifted answer was dropped and more asked for
+
+
+def test_every_hand_written_rewrite_passes_the_endpoints_similarity_filter():
+    from rss_gym.language import FileTeacher, SimilarityFilter
+    from rss_gym.language.rewrite_sources import MIN_SIMILARITY
+
+    table = yaml.safe_load(PACKAGED["handwritten"].read_text())
+    check = SimilarityFilter(FileTeacher(PACKAGED["handwritten"]), MIN_SIMILARITY)
+    lowest = min(min(check.similarities(i, rs)) for i, vs in table.items() for rs in vs.values())
+    assert lowest >= MIN_SIMILARITY

@@ -32,8 +32,8 @@ GRAMMAR = "grammar"
 #: Tables that ship with rss-gym, by source name.
 PACKAGED = {"handwritten": Path(__file__).with_name("rewrites") / "goal_handwritten.yaml"}
 HTTP_KEYS = ("base_url", "model", "api_key_env", "k", "timeout", "retries", "min_similarity")
-#: An endpoint's rewrites are kept when their MiniLM similarity to the instruction reaches this: the
-#: packaged hand-written rewrites, all valid, score 0.47 and more (R2's descriptions the lowest).
+#: An endpoint's rewrites are kept when their MiniLM similarity to the instruction reaches this:
+#: every packaged hand-written rewrite, all valid ones, passes it (tests/test_rewrite_sources.py).
 MIN_SIMILARITY = 0.4
 
 
