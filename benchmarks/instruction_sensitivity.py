@@ -32,9 +32,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import gymnasium as gym  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from rss_gym.policies import load_policy  # noqa: E402
 
 import rss_gym  # noqa: E402
+from rss_gym.policies import load_policy  # noqa: E402
 
 
 def cosine(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -17,11 +17,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from rss_gym.policies.base import LanguagePolicy
 from tqdm import tqdm
 
 from rss_gym.demos.dataset import DemoDataset
 from rss_gym.language.teachers import Teacher, make_teacher
+from rss_gym.policies.base import LanguagePolicy
 
 
 @dataclass
@@ -41,7 +41,7 @@ class TrainConfig:
     mcsi_draws: int = 0
     teacher: str = "grammar"
     # Matrix products in bfloat16 (autocast; weights, optimizer and loss stay float32) on a CPU with
-    # native bf16 (AMX or AVX512-BF16), where "auto" uses it. benchmarks/train_speed.py measured a
+    # native bf16 (AMX or AVX512-BF16), where "auto" uses it. benchmarks/speed/training.py measured a
     # step at batch 1024 with the pointer 1.16x faster, and at batch 256 slower (use "fp32" there).
     precision: str = "auto"  # auto | bf16 | fp32
     seed: int = 0

@@ -1,6 +1,6 @@
 """Training speed: ``train_bc`` against a bare MLP loop on the same demonstrations and batch size.
 
-    python benchmarks/train_speed.py [--steps 500] [--rounds 3] [--text-encoders minilm,hashing]
+    python benchmarks/speed/training.py [--steps 500] [--rounds 3] [--text-encoders minilm,hashing]
 
 The bare loop is the least a BC step can cost here: a plain 3x256 MLP on the state and a one-hot
 of the task, squared error, Adam, the batch gathered from tensors. ``train_bc`` adds the text
@@ -10,7 +10,7 @@ points of each sample's neighbourhood drawn per step, ``--mcsi-draws 1``, on the
 ``--precisions fp32,bf16`` times each precision side by side (``TrainConfig.precision``), and
 ``--pointer`` the benchmark's policy with the pointer, e.g. at its batch of 1024:
 
-    python benchmarks/train_speed.py --batch 1024 --pointer --precisions fp32,bf16 --mcsi-k 0
+    python benchmarks/speed/training.py --batch 1024 --pointer --precisions fp32,bf16 --mcsi-k 0
 
 Rounds are interleaved and the table reports medians of steps/s and of the per-round ratio.
 Demonstrations of the Goal suite are collected into ``runs/demos/`` if missing.
@@ -28,10 +28,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, train_bc  # noqa: E402
 
 from rss_gym.demos import DemoDataset, collect_demos  # noqa: E402
 from rss_gym.envs.tabletop.env import state_slots  # noqa: E402
+from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, train_bc  # noqa: E402
 
 
 def bare_loop(data: DemoDataset, steps: int, batch: int) -> float:

@@ -1,7 +1,7 @@
 """Evaluation throughput against the raw env step rate, side by side in one run, so the cost of the
 harness (lockstep batching, perturbations, rows) and of the policy (plain, steered) is visible.
 
-    python benchmarks/eval_throughput.py [--episodes 20] [--repeats 3] [--suite goal]
+    python benchmarks/speed/eval_throughput.py [--episodes 20] [--repeats 3] [--suite goal]
 
 Rows (median over repeats; episodes run to the time limit since the policies are untrained):
   raw env           one env, random actions, no wrapper: steps/s

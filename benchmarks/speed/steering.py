@@ -1,7 +1,7 @@
 """Inference time of ResidualSteering against the plain policy and a naive two-call version, per
 head type at batch 1 and 64 on CPU, and the MCSI training step (K = 8) against a plain BC step.
 
-    python benchmarks/steering_speed.py [--repeats 300] [--threads 1,2]
+    python benchmarks/speed/steering.py [--repeats 300] [--threads 1,2]
 
 All timings in one run, interleaved in rounds; each ratio is the median over rounds of the
 ratio within a round (the machine is noisy). Columns beside the steered call:
@@ -24,12 +24,12 @@ import statistics
 import time
 
 import torch
-from rss_gym.policies import PolicyConfig, build_policy
-from rss_gym.wrappers import ResidualSteering
-from rss_gym.wrappers.steering_combine import _rebuilt, first_tensor
 
 from rss_gym.language import GrammarTeacher
+from rss_gym.policies import PolicyConfig, build_policy
 from rss_gym.tasks import tasks
+from rss_gym.wrappers import ResidualSteering
+from rss_gym.wrappers.steering_combine import _rebuilt, first_tensor
 
 STATE_DIM = 84
 

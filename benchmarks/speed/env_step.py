@@ -1,7 +1,7 @@
 """Env step rate: each Tabletop suite (state mode) side by side with gymnasium-robotics
 FetchPickAndPlace-v4 in the same run, and the frame rate in pixel mode at 128x128.
 
-    python benchmarks/env_speed.py [--steps 2000] [--repeats 5]
+    python benchmarks/speed/env_step.py [--steps 2000] [--repeats 5]
 
 Random actions, one process; reports the median over repeats and the ratio to Fetch.
 """
