@@ -24,13 +24,13 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, save_policy, train_bc  # noqa: E402
-from rss_gym.wrappers import ResidualSteering  # noqa: E402
 
 import rss_gym  # noqa: E402
 from rss_gym.demos import DemoDataset, collect_demos, env_args  # noqa: E402
 from rss_gym.envs.tabletop.env import state_slots  # noqa: E402
 from rss_gym.evaluation import evaluate  # noqa: E402
+from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, save_policy, train_bc  # noqa: E402
+from rss_gym.wrappers import ResidualSteering  # noqa: E402
 
 OBS_MODES = ("state", "pixels", "state+pixels")
 

@@ -14,12 +14,12 @@ from dataclasses import asdict, dataclass, fields
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 import gymnasium as gym  # noqa: E402
-from rss_gym.wrappers import ResidualSteering  # noqa: E402
-from rss_gym.wrappers.sb3 import InstructionEncoding, LanguageFeaturesExtractor  # noqa: E402
 from stable_baselines3 import PPO, SAC  # noqa: E402
 from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
 
 import rss_gym  # noqa: E402, F401
+from rss_gym.wrappers import ResidualSteering  # noqa: E402
+from rss_gym.wrappers.sb3 import InstructionEncoding, LanguageFeaturesExtractor  # noqa: E402
 
 
 @dataclass

@@ -8,9 +8,10 @@ from typing import Any
 
 import numpy as np
 import torch
+from torch import nn
+
 from rss_gym.policies.obs_encoders import ImageEncoder, SlotPointer, StateEncoder
 from rss_gym.policies.text_encoders import NULL_INSTRUCTION, NULL_TOKEN, HashingTextEncoder, MiniLMEncoder
-from torch import nn
 
 HEADS = ("gaussian", "flow", "tokens")
 TEXT_ENCODERS = ("hashing", "minilm")

@@ -8,8 +8,9 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from rss_gym.policies.base import LanguagePolicy, PolicyConfig
 from safetensors.torch import load_file, save_file
+
+from rss_gym.policies.base import LanguagePolicy, PolicyConfig
 
 FROZEN_PREFIXES = ("text.model.",)  # the pretrained MiniLM weights come from their package
 

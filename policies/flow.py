@@ -6,6 +6,7 @@ import math
 from collections.abc import Callable
 
 import torch
+
 from rss_gym.policies.base import LanguagePolicy, PolicyConfig, mlp
 
 VelocityFn = Callable[[torch.Tensor, torch.Tensor, dict], torch.Tensor]

@@ -5,8 +5,9 @@ from __future__ import annotations
 import math
 
 import torch
-from rss_gym.policies.base import LanguagePolicy, PolicyConfig, mlp
 from torch.distributions import Independent, Normal
+
+from rss_gym.policies.base import LanguagePolicy, PolicyConfig, mlp
 
 
 class GaussianPolicy(LanguagePolicy):

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import torch
-from rss_gym.policies.base import LanguagePolicy, PolicyConfig, mlp
 from torch.distributions import Categorical, Independent
+
+from rss_gym.policies.base import LanguagePolicy, PolicyConfig, mlp
 
 
 class TokenPolicy(LanguagePolicy):

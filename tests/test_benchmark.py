@@ -217,8 +217,9 @@ def test_eval_of_a_user_module_and_of_a_failing_policy(tmp_path):
 
 def test_eval_of_a_stable_baselines3_model(tmp_path):
     import gymnasium as gym
-    from rss_gym.wrappers.sb3 import InstructionEncoding, LanguageFeaturesExtractor
     from stable_baselines3 import PPO
+
+    from rss_gym.wrappers.sb3 import InstructionEncoding, LanguageFeaturesExtractor
 
     env = InstructionEncoding(gym.make("rss_gym/TabletopGoal-v0"), encoding="tokens", null_prob=0.1, seed=0)
     model = PPO("MultiInputPolicy", env, n_steps=64, batch_size=32, n_epochs=1, seed=0, device="cpu",
@@ -401,9 +402,9 @@ def test_evaluate_and_rss_gym_eval_run_the_same_episodes(tmp_path):
 
 def test_flow_steps_reach_the_call_and_leave_the_cached_policy_as_it_is():
     import torch
-    from rss_gym.policies import PolicyConfig, build_policy
 
     from rss_gym.benchmark.policy_source import Actor
+    from rss_gym.policies import PolicyConfig, build_policy
 
     policy = build_policy(PolicyConfig(head="flow", state_dim=184, horizon=4, hidden=32, flow_steps=10)).eval()
     actor = Actor(policy)

@@ -4,10 +4,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from rss_gym.wrappers import InstructionNoise
-from rss_gym.wrappers.language_conditioned import LanguageConditioned
 
 import rss_gym
+from rss_gym.wrappers import InstructionNoise
+from rss_gym.wrappers.language_conditioned import LanguageConditioned
 
 FETCH = ["FetchReach", "FetchPush", "FetchPickAndPlace", "FetchSlide"]
 

@@ -3,11 +3,11 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 from gymnasium import spaces
-from rss_gym.wrappers import InstructionNoise, ParaphraseInstructions
 
 import rss_gym
 from rss_gym.cli import main
 from rss_gym.language import GrammarTeacher, parse_instruction, perturb
+from rss_gym.wrappers import InstructionNoise, ParaphraseInstructions
 
 
 def test_instruction_noise_per_episode():

@@ -9,11 +9,10 @@ from gymnasium.utils.env_checker import check_env
 
 pytest.importorskip("metaworld")
 
-from rss_gym.wrappers import InstructionNoise  # noqa: E402
-
 import rss_gym  # noqa: E402
 from rss_gym.cli import main  # noqa: E402
 from rss_gym.envs.metaworld.env import mt10_tasks  # noqa: E402
+from rss_gym.wrappers import InstructionNoise  # noqa: E402
 
 ENV = "rss_gym/MetaWorldMT10Lang-v0"
 

@@ -3,6 +3,11 @@ import json
 import numpy as np
 import pytest
 import torch
+
+import rss_gym
+from rss_gym.demos import collect_demos
+from rss_gym.evaluation import evaluate
+from rss_gym.language import GrammarTeacher
 from rss_gym.policies import (
     HEADS,
     NULL_TOKEN,
@@ -14,11 +19,6 @@ from rss_gym.policies import (
     train_bc,
 )
 from rss_gym.wrappers import ResidualSteering
-
-import rss_gym
-from rss_gym.demos import collect_demos
-from rss_gym.evaluation import evaluate
-from rss_gym.language import GrammarTeacher
 
 
 @pytest.fixture(scope="module")
@@ -281,6 +281,7 @@ def test_one_dataset_reads_the_demos_of_several_suites(demos, tmp_path):
 
 def test_the_pointer_hands_the_head_the_entries_of_the_entities_in_the_scene():
     import gymnasium as gym
+
     from rss_gym.policies.obs_encoders import SlotPointer
 
     env = gym.make("rss_gym/TabletopGoal-v0")

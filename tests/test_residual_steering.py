@@ -2,11 +2,12 @@ from collections import namedtuple
 
 import pytest
 import torch
-from rss_gym.policies import FlowPolicy, PolicyConfig
-from rss_gym.wrappers import ResidualSteering
 from torch import nn
 from torch.distributions import Categorical, Independent, Normal, TransformedDistribution
 from torch.distributions.transforms import TanhTransform
+
+from rss_gym.policies import FlowPolicy, PolicyConfig
+from rss_gym.wrappers import ResidualSteering
 
 Out = namedtuple("Out", "action value")
 

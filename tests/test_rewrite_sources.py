@@ -11,7 +11,6 @@ from pathlib import Path
 import gymnasium as gym
 import pytest
 import yaml
-from rss_gym.wrappers import InstructionNoise
 from test_teachers import _ChatServer
 
 import rss_gym
@@ -20,6 +19,7 @@ from rss_gym.instruction_space import INSTRUCTION_CHARSET
 from rss_gym.language import perturb
 from rss_gym.language.rewrite_sources import PACKAGED, rewrite_source, rewrite_table
 from rss_gym.language.teachers.base import VARIANTS
+from rss_gym.wrappers import InstructionNoise
 
 HERE = Path(__file__).parent
 GOAL = [t.instruction for t in rss_gym.tasks("goal")]

@@ -2,10 +2,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from stable_baselines3 import A2C, DQN, PPO, SAC, TD3
+
 from rss_gym.wrappers import ResidualSteering
 from rss_gym.wrappers.language_conditioned import LanguageConditioned
 from rss_gym.wrappers.sb3 import InstructionEncoding, LanguageFeaturesExtractor
-from stable_baselines3 import A2C, DQN, PPO, SAC, TD3
 
 
 def make(env_id: str, encoding: str = "tokens"):

@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import torch
+
 from rss_gym.wrappers.steering_combine import FORMULATIONS, Combination, first_tensor, split
 
 log = logging.getLogger(__name__)

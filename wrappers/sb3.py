@@ -8,8 +8,9 @@ import gymnasium as gym
 import numpy as np
 import torch
 from gymnasium import spaces
-from rss_gym.wrappers.residual_steering import ResidualSteering
 from torch import nn
+
+from rss_gym.wrappers.residual_steering import ResidualSteering
 
 ENCODINGS = ("minilm", "tokens")
 
