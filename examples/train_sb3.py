@@ -73,8 +73,8 @@ def main(args: Args) -> dict:
     os.makedirs(args.out, exist_ok=True)
     model.save(os.path.join(args.out, f"{args.algo}_fetch_reach_lang"))
     result = {"plain": success_rate(model, args)}
-    with ResidualSteering(model, gamma=args.gamma) as steered:
-        result[f"steered_gamma{args.gamma}"] = success_rate(steered, args)
+    steered = ResidualSteering(model, gamma=args.gamma)  # steers predict(); the model itself stays plain
+    result[f"steered_gamma{args.gamma}"] = success_rate(steered, args)
     summary = {"args": asdict(args), "success": result}
     print(json.dumps(summary))
     return summary

@@ -4,9 +4,9 @@ from rss_gym.policies.base import HEADS, LanguagePolicy, PolicyConfig, as_batch
 from rss_gym.policies.checkpoint import build_policy, load_policy, save_policy
 from rss_gym.policies.flow import FlowPolicy
 from rss_gym.policies.gaussian import GaussianPolicy
-from rss_gym.policies.text_encoders import NULL_INSTRUCTION, NULL_TOKEN, HashingTextEncoder, MiniLMEncoder
 from rss_gym.policies.tokens import TokenPolicy
 from rss_gym.policies.training import TrainConfig, train_bc
+from rss_gym.text_encoders import NULL_INSTRUCTION, NULL_TOKEN, HashingTextEncoder, MiniLMEncoder
 
 __all__ = [
     "HEADS",

@@ -11,7 +11,7 @@ import torch
 from torch import nn
 
 from rss_gym.policies.obs_encoders import ImageEncoder, SlotPointer, StateEncoder
-from rss_gym.policies.text_encoders import NULL_INSTRUCTION, NULL_TOKEN, HashingTextEncoder, MiniLMEncoder
+from rss_gym.text_encoders import NULL_INSTRUCTION, NULL_TOKEN, HashingTextEncoder, MiniLMEncoder
 
 HEADS = ("gaussian", "flow", "tokens")
 TEXT_ENCODERS = ("hashing", "minilm")

@@ -11,17 +11,17 @@ from typing import Any
 from safetensors.torch import load_file, save_file
 
 from rss_gym.policies.base import LanguagePolicy, PolicyConfig
+from rss_gym.policies.flow import FlowPolicy
+from rss_gym.policies.gaussian import GaussianPolicy
+from rss_gym.policies.tokens import TokenPolicy
 
 FROZEN_PREFIXES = ("text.model.",)  # the pretrained MiniLM weights come from their package
+POLICY_CLASSES = {"gaussian": GaussianPolicy, "flow": FlowPolicy, "tokens": TokenPolicy}  # by head
 
 
 def build_policy(config: PolicyConfig) -> LanguagePolicy:
     """A fresh policy of ``config.head``: ``gaussian``, ``flow`` or ``tokens``."""
-    from rss_gym.policies.flow import FlowPolicy
-    from rss_gym.policies.gaussian import GaussianPolicy
-    from rss_gym.policies.tokens import TokenPolicy
-
-    return {"gaussian": GaussianPolicy, "flow": FlowPolicy, "tokens": TokenPolicy}[config.head](config)
+    return POLICY_CLASSES[config.head](config)
 
 
 def _atomic(path: Path, write) -> None:

@@ -18,6 +18,9 @@ class FlowPolicy(LanguagePolicy):
     ``velocity(x_t, t, obs)`` is the learned velocity field; ``sample(obs, velocity_fn=...)``
     integrates any velocity function with the same signature, so that steering can guide every
     denoising step (``ResidualSteering`` does this by itself for a policy like this one).
+    ``context(obs)`` is the part of the velocity that does not change between steps (the fused
+    observation and instruction features): ``velocity(x_t, t, obs, context=...)`` takes it
+    precomputed, so that a sampler computes it once per sample, as ``sample`` does.
     """
 
     def __init__(self, config: PolicyConfig):
@@ -33,8 +36,16 @@ class FlowPolicy(LanguagePolicy):
         angles = t.reshape(-1, 1) * freqs * 100.0
         return torch.cat([angles.sin(), angles.cos()], dim=-1)
 
-    def velocity(self, x_t: torch.Tensor, t: torch.Tensor, obs: dict) -> torch.Tensor:
-        feats = self.features(obs)
+    def context(self, obs: dict) -> torch.Tensor:
+        """(B, fuse_dim): what the velocity reads of ``obs``, the same at every denoising step."""
+        return self.features(obs)
+
+    def velocity(
+        self, x_t: torch.Tensor, t: torch.Tensor, obs: dict, context: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """The velocity at ``x_t`` (B, horizon, action_dim), time ``t`` ((B,) or a scalar);
+        ``context`` is ``self.context(obs)`` when the caller has it already."""
+        feats = self.features(obs) if context is None else context
         t = t.expand(x_t.shape[0]) if t.dim() == 0 else t
         v = self.net(torch.cat([feats, x_t.flatten(1), self._time(t)], dim=-1))
         return v.view_as(x_t)
@@ -47,14 +58,22 @@ class FlowPolicy(LanguagePolicy):
         steps: int | None = None,
         generator: torch.Generator | None = None,
     ) -> torch.Tensor:
-        velocity_fn = velocity_fn or self.velocity
+        """An action chunk integrated from ``noise`` (default: drawn with ``generator``) by
+        ``steps`` Euler steps of ``velocity_fn(x_t, t, obs)`` (default: the policy's velocity, its
+        context computed once); ``t`` is the step's time, one scalar tensor for the whole batch."""
         steps = steps or self.config.flow_steps
         b = len(obs["instruction"])
         shape = (b, self.config.horizon, self.config.action_dim)
         x = noise if noise is not None else torch.randn(shape, generator=generator)
+        if velocity_fn is None:
+            context = self.context(obs)  # once: it does not change between steps
+
+            def velocity_fn(x_t, t, obs):
+                return self.velocity(x_t, t, obs, context=context)
+
         dt = 1.0 / steps
         for i in range(steps):
-            t = torch.full((b,), i * dt)
+            t = torch.full((), i * dt)  # one time for the batch: velocity() expands it
             x = x + dt * velocity_fn(x, t, obs)
         return x
 

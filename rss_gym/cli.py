@@ -7,16 +7,27 @@ import os
 import sys
 from pathlib import Path
 
+os.environ.setdefault("MUJOCO_GL", "egl")  # before MuJoCo is imported: headless rendering
+
 import click
+import gymnasium as gym
 
 from rss_gym import __version__
-
-os.environ.setdefault("MUJOCO_GL", "egl")
+from rss_gym.benchmark import EvalRun, load_config, run_benchmark, run_eval
+from rss_gym.benchmark.report import write_report
+from rss_gym.demos import collect_demos
+from rss_gym.demos.lerobot import export_lerobot
+from rss_gym.demos.rollout import DemoJob, run_demo, run_many
+from rss_gym.expert_success import expert_success, success_table
+from rss_gym.language import PERTURBATIONS, SimilarityFilter, make_teacher
+from rss_gym.language import perturb as apply
+from rss_gym.language.registry import parse_spec
+from rss_gym.language.rewrite_sources import GRAMMAR, PACKAGED
+from rss_gym.tasks import suite, suites, tasks
+from rss_gym.video import VideoWriter, caption
 
 
 def _suites(value: str) -> list[str]:
-    from rss_gym.tasks import suite, suites
-
     names = suites() if value == "all" else [v.strip() for v in value.split(",")]
     return [suite(n).name for n in names]  # validates each name
 
@@ -91,7 +102,6 @@ def collect(
     suite_name, env_id, episodes_per_task, out, tasks, noise, obs_mode, image_size, wrist_camera, seed, workers
 ) -> None:
     """Collect scripted-expert demonstrations into a robomimic-layout HDF5 file."""
-    from rss_gym.demos import collect_demos
 
     if (suite_name is None) == (env_id is None):
         raise click.UsageError("give --suite or --env")
@@ -118,7 +128,6 @@ def collect(
 @click.option("--fps", default=25, show_default=True, type=COUNT, help="frames per second (the envs' 25 Hz)")
 def export_lerobot_(demos, out, fps) -> None:
     """Write a demonstration file (from `collect`) as a LeRobotDataset (format v3.0)."""
-    from rss_gym.demos.lerobot import export_lerobot
 
     summary = export_lerobot(demos, out, fps=fps)
     click.echo(json.dumps(summary))
@@ -135,7 +144,6 @@ def export_lerobot_(demos, out, fps) -> None:
 @click.option("--workers", default=None, type=COUNT)
 def experts(suite_names, episodes, env_ids, out, workers) -> None:
     """Measure each scripted expert's success per task and print a markdown table."""
-    from rss_gym.expert_success import expert_success, success_table
 
     suites = [] if env_ids and suite_names == "all" else _suites(suite_names)
     rows = expert_success(suites, episodes, workers=workers, env_ids=env_ids)
@@ -157,33 +165,29 @@ def experts(suite_names, episodes, env_ids, out, workers) -> None:
 @click.option("--workers", default=None, type=COUNT)
 def demo(out, suite_names, tasks_per_suite, size, workers) -> None:
     """Run each suite's expert on a few tasks; write one captioned video per suite."""
-    from rss_gym.demos.rollout import EpisodeJob, run_expert_episode, run_many
-    from rss_gym.tasks import suite
-    from rss_gym.video import VideoWriter, caption
 
     names = _suites(suite_names)
     jobs = []
     for name in names:
         n = len(suite(name).tasks)
         for i in range(min(tasks_per_suite, n)):
-            jobs.append(EpisodeJob(name, (i * n) // tasks_per_suite, 0, record=False, frames=True, frame_size=size))
-    episodes = list(run_many(run_expert_episode, jobs, workers))
+            jobs.append(DemoJob(name, (i * n) // tasks_per_suite, 0, record=False, frames=True, frame_size=size))
+    runs = list(run_many(run_demo, jobs, workers))
     for name in names:
         path = Path(out) / f"{name}.mp4"
         with VideoWriter(path) as video:
-            for ep in (e for e in episodes if e.job.suite == name):
-                status = "success" if ep.success else "failure"
-                for frame in ep.frames:
-                    video.write(caption(frame, f"{ep.instruction}  [{ep.task_id}]"))
+            for run in (r for r in runs if r.job.suite == name):
+                status = "success" if run.success else "failure"
+                for frame in run.frames:
+                    video.write(caption(frame, f"{run.instruction}  [{run.task_id}]"))
                 for _ in range(12):  # hold the last frame for half a second, with the outcome
-                    video.write(caption(ep.frames[-1], f"{ep.instruction}  [{status}]"))
-        ok = sum(e.success for e in episodes if e.job.suite == name)
-        total = sum(1 for e in episodes if e.job.suite == name)
+                    video.write(caption(run.frames[-1], f"{run.instruction}  [{status}]"))
+        ok = sum(r.success for r in runs if r.job.suite == name)
+        total = sum(1 for r in runs if r.job.suite == name)
         click.echo(f"{name}: {ok}/{total} expert episodes succeeded; video: {path} ({video.frames} frames)")
 
 
 def _params(items: tuple[str, ...]) -> dict:
-    from rss_gym.language.registry import parse_spec
 
     if not items:
         return {}
@@ -200,9 +204,6 @@ def _params(items: tuple[str, ...]) -> dict:
 @click.option("--markdown", is_flag=True, help="print a markdown table")
 def perturb(text, all_, names, params, suite_name, seed, markdown) -> None:
     """Print perturbations of TEXT (or of each task of --suite)."""
-    from rss_gym.language import PERTURBATIONS
-    from rss_gym.language import perturb as apply
-    from rss_gym.tasks import suites, tasks
 
     if (text is None) == (suite_name is None):
         raise click.UsageError("give a TEXT or --suite, not both")
@@ -214,10 +215,6 @@ def perturb(text, all_, names, params, suite_name, seed, markdown) -> None:
     everyone = tuple(t.instruction for name in suites() for t in tasks(name))
     items = [(text, None, (), everyone)]
     if suite_name is not None:
-        import gymnasium as gym
-
-        from rss_gym.tasks import suite
-
         env = gym.make(suite(suite_name).env_id)
         items = []
         for t in tasks(suite_name):  # the scene's own objects serve as R4's distractors
@@ -261,8 +258,6 @@ def perturb(text, all_, names, params, suite_name, seed, markdown) -> None:
 @click.option("--min-similarity", default=None, type=float, help="drop paraphrases under this MiniLM similarity")
 def paraphrase(suite_name, teacher_name, k, variant, out, seed, path, base_url, model, min_similarity) -> None:
     """Write the paraphrase neighbourhood of each task of a suite to a JSON file."""
-    from rss_gym.language import SimilarityFilter, make_teacher
-    from rss_gym.tasks import tasks
 
     kwargs = {"file": {"path": path}, "http": {"base_url": base_url, "model": model}}.get(teacher_name, {})
     teacher = make_teacher(teacher_name, **kwargs)
@@ -301,11 +296,10 @@ def paraphrase(suite_name, teacher_name, k, variant, out, seed, path, base_url, 
 @click.option("--workers", default=None, type=COUNT, help="local processes (default: one per core)")
 def benchmark(preset, config_path, name, runs, resume, backend, address, workers) -> None:
     """Collect demos, train base and MCSI policies, evaluate {base, +RAS, +MCSI, +RAS & MCSI}, report."""
-    from rss_gym.benchmark import load_config, run_benchmark
 
     overrides = {} if workers is None else {"workers": workers}
     config = load_config(config_path, preset=preset, **overrides)
-    run_dir = Path(runs) / (name or config["preset"])
+    run_dir = Path(runs) / (name or config.preset)
     report = run_benchmark(config, run_dir, resume=resume, backend=backend, address=address, log=click.echo)
     click.echo(f"report: {report}")
 
@@ -365,46 +359,29 @@ def eval_(
     workers,
 ):
     """Evaluate any policy under perturbations and steering coefficients; write results and a report."""
-    from rss_gym.benchmark.config import OBFUSCATED_LABELS
-    from rss_gym.benchmark.execution import execute
-    from rss_gym.benchmark.pipeline import versions
-    from rss_gym.benchmark.plan import eval_units
-    from rss_gym.benchmark.policy_source import load_actor
-    from rss_gym.benchmark.report import write_report
-    from rss_gym.benchmark.results import ResultsLog
-
     if ":" not in source or Path(source).is_dir():
         source = str(Path(source.removeprefix("ckpt:")).resolve())
-    load_actor(source)  # fail here, with its message, rather than in every worker
-    labels, gamma_list = perturbations, gammas
-    rewrite = _rewrite_source(rewrites, rewrites_model, rewrites_key_env)
-    units = eval_units(
-        source, _suites(suite_names), labels, gamma_list, episodes, seed, batch, flow_steps, rewrites=rewrite
+    run = EvalRun(
+        source,
+        _suites(suite_names),
+        perturbations,
+        gammas,
+        episodes,
+        seed,
+        batch,
+        flow_steps,
+        rewrites=_rewrite_source(rewrites, rewrites_model, rewrites_key_env),
     )
-    run_dir = Path(out)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    results_path = run_dir / "results.jsonl"
-    if results_path.exists() and not resume:
-        raise click.UsageError(f"{results_path} exists; pass --resume to finish it or choose another --out")
-    steered = [g for g in gamma_list if g != 1.0]
-    meta = {
-        "name": run_dir.name, "preset": "eval", "seed": seed, "gamma": steered[0] if steered else 1.0,
-        "policy": source, "columns": {"destructive": [x for x in labels if x not in OBFUSCATED_LABELS],
-                                      "obfuscated": [x for x in labels if x in OBFUSCATED_LABELS]},
-        "config": {"suites": suite_names, "perturbations": labels, "gammas": gamma_list, "episodes": episodes,
-                   "rewrites": None if rewrite is None else {rewrite[0]: rewrite[1]}},
-        "versions": versions(), "command": sys.argv,
-    }  # fmt: skip
-    (run_dir / "run.json").write_text(json.dumps(meta, indent=2) + "\n")
-    with ResultsLog(results_path) as log:
-        summary = execute(units, log, backend=backend, workers=workers, address=address)
+    try:
+        summary, report = run_eval(run, out, resume=resume, backend=backend, workers=workers, address=address)
+    except FileExistsError as e:
+        raise click.UsageError(str(e)) from None
     click.echo(json.dumps(summary))
-    click.echo(f"report: {write_report(run_dir)}")
+    click.echo(f"report: {report}")
 
 
 def _rewrite_source(value: str | None, model: str | None, key_env: str) -> tuple[str, dict | None] | None:
-    """``--rewrites`` as (source name, its definition) for ``eval_units``."""
-    from rss_gym.language.rewrite_sources import GRAMMAR, PACKAGED
+    """``--rewrites`` as (source name, its definition) for ``EvalRun``."""
 
     if value is None or value == GRAMMAR:
         return None
@@ -430,7 +407,6 @@ def _rewrite_source(value: str | None, model: str | None, key_env: str) -> tuple
 @click.argument("run_dir", type=click.Path(exists=True, file_okay=False))
 def report(run_dir) -> None:
     """Rebuild RUN_DIR/report.md and its plots from RUN_DIR/results.jsonl."""
-    from rss_gym.benchmark.report import write_report
 
     click.echo(f"wrote {write_report(run_dir)}")
 

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 from tqdm import tqdm
 
-from rss_gym.demos.rollout import EpisodeJob, run_expert_episode, run_many
+from rss_gym.demos.rollout import DemoJob, run_demo, run_many, task_count
 from rss_gym.tasks import suite as get_suite
 
 
@@ -35,37 +35,35 @@ def expert_success(
 ) -> list[TaskSuccess]:
     """Success of each suite's expert on each task, over fixed initial states 0..episodes-1
     (for the other ``env_ids``, over the episodes of seeds drawn from 0..episodes-1)."""
-    from rss_gym.demos.collect import task_count
-
     jobs = [
-        EpisodeJob(s, t.index, k, noise=noise, record=False)
+        DemoJob(s, t.index, k, noise=noise, record=False)
         for s in suites
         for t in get_suite(s).tasks
         for k in range(episodes)
     ]
     jobs += [
-        EpisodeJob(e, t, k, noise=noise, record=False, env_id=e)
+        DemoJob(e, t, k, noise=noise, record=False, env_id=e)
         for e in env_ids
         for t in range(task_count(e))
         for k in range(episodes)
     ]
     results: dict[tuple[str, int], list] = {}
-    for ep in tqdm(run_many(run_expert_episode, jobs, workers), total=len(jobs), disable=not progress, desc="experts"):
-        results.setdefault((ep.job.suite, ep.job.task), []).append(ep)
+    for run in tqdm(run_many(run_demo, jobs, workers), total=len(jobs), disable=not progress, desc="experts"):
+        results.setdefault((run.job.suite, run.job.task), []).append(run)
     out = []
-    for (s, t), eps in results.items():
-        if eps[0].job.env_id is None:
+    for (s, t), runs in results.items():
+        if runs[0].job.env_id is None:
             task_id, instruction = get_suite(s).tasks[t].id, get_suite(s).tasks[t].instruction
         else:
-            task_id, instruction = eps[0].task_id, eps[0].instruction
+            task_id, instruction = runs[0].task_id, runs[0].instruction
         out.append(
             TaskSuccess(
                 s,
                 task_id,
                 instruction,
-                sum(e.success for e in eps),
-                len(eps),
-                sum(e.length for e in eps) / len(eps),
+                sum(r.success for r in runs),
+                len(runs),
+                sum(r.length for r in runs) / len(runs),
             )
         )
     return out

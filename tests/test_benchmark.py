@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -17,16 +18,12 @@ import yaml
 
 import rss_gym
 from rss_gym.benchmark import load_config
+from rss_gym.benchmark.config import Eval
 from rss_gym.benchmark.plan import build_units, policy_jobs
-from rss_gym.benchmark.results import ResultsLog, read_rows
+from rss_gym.evaluation.results import EpisodeRow, ResultsLog, read_rows
 
 HERE = Path(__file__).parent
 TINY = HERE / "benchmark_fixtures" / "tiny.yaml"
-ROW_FIELDS = {
-    "key", "experiments", "suite", "task", "task_id", "init_state", "perturbation", "perturbation_spec",
-    "perturbation_params", "instruction_original", "instruction", "policy", "training", "head", "adapt_steps",
-    "gamma", "method", "flow_steps", "seed", "success", "steps", "wall_time", "error",
-}  # fmt: skip
 
 
 def cli(*args: str, **kwargs) -> subprocess.Popen:
@@ -46,15 +43,15 @@ def finish(p: subprocess.Popen, timeout: float = 600) -> str:
     return out
 
 
-def run_eval(policy: str, out: Path, perturbations: str, gammas: str) -> list[dict]:
+def run_eval(policy: str, out: Path, perturbations: str, gammas: str) -> list[EpisodeRow]:
     """`rss-gym eval` of ``policy`` on Goal, one episode per task and cell, in one process; its rows."""
     args = ["--suites", "goal", "--perturbations", perturbations, "--gammas", gammas, "--episodes", "1"]
     finish(cli("eval", "--policy", policy, *args, "--out", str(out), "--workers", "1"))
     return read_rows(out / "results.jsonl")
 
 
-def comparable(rows: list[dict]) -> list[dict]:
-    return sorted(({k: v for k, v in r.items() if k != "wall_time"} for r in rows), key=lambda r: r["key"])
+def comparable(rows: list[EpisodeRow]) -> list[EpisodeRow]:
+    return sorted((dataclasses.replace(r, wall_time=0.0) for r in rows), key=lambda r: r.key)
 
 
 @pytest.fixture(scope="module")
@@ -76,8 +73,18 @@ def test_config_names_bad_keys_and_values(tmp_path):
     path = tmp_path / "c.yaml"
     path.write_text("preset: full\neval: {gamma: 2.0}\n")
     c = load_config(path)
-    assert c["eval"] == {"episodes_per_task": 50, "gamma": 2.0, "batch": 10}
-    assert load_config()["eval"]["episodes_per_task"] == 5  # the quick preset is the default
+    assert c.eval == Eval(episodes_per_task=50, gamma=2.0, batch=10)
+    assert load_config().eval.episodes_per_task == 5  # the quick preset is the default
+    with pytest.raises(ValueError, match=r"config key 'eval.gamma' must be a number, got 'fast'"):
+        load_config(eval={"gamma": "fast"})
+    with pytest.raises(ValueError, match=r"config key 'experiments.gamma.gammas\[1\]' must be a number, got 'x'"):
+        load_config(experiments={"gamma": {"gammas": [1.0, "x"]}})
+    with pytest.raises(ValueError, match=r"config key 'experiments.ood' needs \['adapt_steps', 'adapt_demos'"):
+        load_config(experiments={"ood": {"suite": "goal"}})  # switched on over the quick preset's null
+    with pytest.raises(ValueError, match=r"unknown experiments.gamma.trainings \['plain'\]; valid: \['base', 'mcsi'\]"):
+        load_config(experiments={"gamma": {"trainings": ["plain"]}})
+    with pytest.raises(ValueError, match=r"config key 'train.steps' must be a whole number, got None"):
+        load_config(train={"steps": None})
 
 
 def test_plan_shares_episodes_between_experiments_and_is_deterministic():
@@ -86,7 +93,7 @@ def test_plan_shares_episodes_between_experiments_and_is_deterministic():
     assert [u.id for u in units] == [u.id for u in build_units(config, "/p")]
     keys = [e.key for u in units for e in u.episodes]
     assert len(keys) == len(set(keys))  # each episode once
-    assert all(len(u.episodes) <= config["eval"]["batch"] for u in units)
+    assert all(len(u.episodes) <= config.eval.batch for u in units)
     membership = {k: ex for u in units for k, ex in u.experiments.items()}
     # Table 1's base / Origin episode on Goal is also the gamma ablation's gamma = 1 episode
     assert set(membership["goal/base/gamma1/origin/task0/init0"]) == {"destructive", "gamma"}
@@ -102,7 +109,7 @@ def test_plan_shares_episodes_between_experiments_and_is_deterministic():
         "mcsi_teachers": 2 * 10,  # teachers x tasks
     }
     assert set(membership["goal/base/gamma1/r1/task0/init0"]) == {"obfuscated", "teacher"}
-    handwritten = [u for u in units if any("source=handwritten" in e.spec for e in u.episodes)]
+    handwritten = [u for u in units if any("source=handwritten" in e.episode.perturbation for e in u.episodes)]
     assert handwritten and all(set(u.rewrites) == {"handwritten"} for u in handwritten)
     assert all(not u.rewrites for u in units if u not in handwritten)  # a table only where it is drawn on
     jobs = {j.name: j for j in policy_jobs(config)}
@@ -116,19 +123,18 @@ def test_plan_shares_episodes_between_experiments_and_is_deterministic():
 
 def test_tiny_benchmark_writes_rows_report_plots_and_video(tiny_run):
     rows = read_rows(tiny_run / "results.jsonl")
-    assert len(rows) == len({r["key"] for r in rows}) == 168 + 90 + 20  # + the teacher tables' own episodes
-    assert all(set(r) >= ROW_FIELDS for r in rows)
-    assert all(r["error"] is None for r in rows)
-    assert {r["method"] for r in rows} == {"base", "+RAS", "+MCSI", "+RAS & MCSI"}
-    m4 = [r for r in rows if r["perturbation"] == "M4"]
-    assert all(r["perturbation_params"] == {"p": 0.4} for r in m4)
-    assert any("<MASK>" in r["instruction"] for r in m4)
+    assert len(rows) == len({r.key for r in rows}) == 168 + 90 + 20  # + the teacher tables' own episodes
+    assert all(r.error is None for r in rows)
+    assert {r.method for r in rows} == {"base", "+RAS", "+MCSI", "+RAS & MCSI"}
+    m4 = [r for r in rows if r.perturbation == "M4"]
+    assert all(r.perturbation_params == {"p": 0.4} for r in m4)
+    assert any("<MASK>" in r.instruction for r in m4)
     # base and steered see the same perturbed instruction in the same episode
-    by = {(r["policy"], r["gamma"], r["perturbation"], r["task"]): r["instruction"] for r in rows}
+    by = {(r.policy, r.gamma, r.perturbation, r.task): r.instruction for r in rows}
     assert by[("base", 1.0, "M4", 3)] == by[("base", 1.5, "M4", 3)] == by[("mcsi", 1.5, "M4", 3)]
-    ood = [r for r in rows if "ood" in r["experiments"]]
-    assert {r["task"] for r in ood} == {8, 9} and {r["adapt_steps"] for r in ood} == {10}
-    assert {r["flow_steps"] for r in rows if r["head"] == "flow"} == {2}
+    ood = [r for r in rows if "ood" in r.experiments]
+    assert {r.task for r in ood} == {8, 9} and {r.adapt_steps for r in ood} == {10}
+    assert {r.flow_steps for r in rows if r.head == "flow"} == {2}
     meta = json.loads((tiny_run / "run.json").read_text())
     assert meta["seed"] == 0 and "torch" in meta["versions"] and meta["config"]["train"]["steps"] == 30
     report = (tiny_run / "report.md").read_text()
@@ -138,9 +144,9 @@ def test_tiny_benchmark_writes_rows_report_plots_and_video(tiny_run):
     assert "## Table 5" in report and "### Source `handwritten`" in report and "| Drift `handwritten` |" in report
     assert "`grammar` -> `handwritten`" in report  # the Findings line per method
     assert "## Table 6" in report and "| grammar |" in report and "| handwritten |" in report
-    teacher_rows = [r for r in rows if "teacher" in r["experiments"] and "source=handwritten" in r["perturbation_spec"]]
+    teacher_rows = [r for r in rows if "teacher" in r.experiments and "source=handwritten" in r.perturbation_spec]
     table = yaml.safe_load((Path(rss_gym.__file__).parent / "language/rewrites/goal_handwritten.yaml").read_text())
-    assert all(r["instruction"] in table[r["instruction_original"]][r["perturbation"].lower()] for r in teacher_rows)
+    assert all(r.instruction in table[r.instruction_original][r.perturbation.lower()] for r in teacher_rows)
     assert "- **M4** (Each word replaced by" in report and "removes or changes what the task is" in report
     assert "Half-width of the pooled 95% interval of each method's difference from base: +RAS ±" in report
     assert (tiny_run / "plots" / "training_loss.png").stat().st_size > 5_000  # every trained policy's loss
@@ -183,26 +189,14 @@ def test_kill_9_then_resume_equals_an_uninterrupted_run(tiny_run, tmp_path):
     assert len(lines) == 168 + 90 + 20  # nothing duplicated
     resumed = read_rows(results)
     assert comparable(resumed) == comparable(read_rows(tiny_run / "results.jsonl"))
-    assert comparable([r for r in resumed if r["key"] in {q["key"] for q in partial}]) == comparable(partial)
-
-
-def test_results_log_drops_a_torn_last_line(tmp_path):
-    path = tmp_path / "results.jsonl"
-    with ResultsLog(path) as log:
-        assert log.write([{"key": "a", "x": 1}, {"key": "b", "x": 2}, {"key": "a", "x": 3}]) == 2
-    with path.open("a") as f:
-        f.write('{"key": "c", "x"')  # what kill -9 mid-write leaves
-    assert [r["key"] for r in read_rows(path)] == ["a", "b"]
-    with ResultsLog(path) as log:
-        log.write([{"key": "c", "x": 4}])
-    assert [r["x"] for r in read_rows(path)] == [1, 2, 4]
+    assert comparable([r for r in resumed if r.key in {q.key for q in partial}]) == comparable(partial)
 
 
 def test_eval_of_a_user_module_and_of_a_failing_policy(tmp_path):
     out = tmp_path / "user"
     rows = run_eval("benchmark_fixtures.user_policy:make", out, "Origin,Rand,R1", "1.0,2.0")
-    assert len(rows) == 3 * 2 * 10 and all(r["error"] is None for r in rows)
-    assert {r["perturbation"]: r["experiments"] for r in rows} == {
+    assert len(rows) == 3 * 2 * 10 and all(r.error is None for r in rows)
+    assert {r.perturbation: r.experiments for r in rows} == {
         "Origin": ["destructive"], "Rand": ["destructive"], "R1": ["obfuscated"]
     }  # fmt: skip
     assert json.loads((out / "run.json").read_text())["columns"] == {
@@ -212,7 +206,7 @@ def test_eval_of_a_user_module_and_of_a_failing_policy(tmp_path):
     assert "## Table 2" in (out / "report.md").read_text()
     rows = run_eval("benchmark_fixtures.user_policy:broken", tmp_path / "bad", "Origin", "1.0")
     assert len(rows) == 10  # every episode recorded, none silently dropped
-    assert all(not r["success"] and "this policy always fails" in r["error"] for r in rows)
+    assert all(not r.success and "this policy always fails" in r.error for r in rows)
 
 
 def test_eval_of_a_stable_baselines3_model(tmp_path):
@@ -227,8 +221,8 @@ def test_eval_of_a_stable_baselines3_model(tmp_path):
     model.learn(64)
     model.save(tmp_path / "ppo.zip")
     rows = run_eval(f"sb3:{tmp_path / 'ppo.zip'}", tmp_path / "sb3", "M4", "1.0,1.5")
-    assert len(rows) == 20 and all(r["error"] is None for r in rows)
-    assert {r["method"] for r in rows} == {"base", "+RAS"}
+    assert len(rows) == 20 and all(r.error is None for r in rows)
+    assert {r.method for r in rows} == {"base", "+RAS"}
 
 
 @pytest.fixture(scope="module")
@@ -292,11 +286,11 @@ def run_and_kill_a_worker(tiny_run: Path, tmp_path: Path, policies: tuple[str, .
     ``find_worker()`` names, and check the rows equal the uninterrupted run's, none duplicated."""
     import threading
 
-    from rss_gym.benchmark.execution import execute
+    from rss_gym.evaluation.execution import execute
 
     units = [u for u in build_units(load_config(TINY), str(tiny_run / "policies")) if u.policy in policies]
     keys = {e.key for u in units for e in u.episodes}
-    expected = comparable([r for r in read_rows(tiny_run / "results.jsonl") if r["key"] in keys])
+    expected = comparable([r for r in read_rows(tiny_run / "results.jsonl") if r.key in keys])
     log = ResultsLog(tmp_path / "results.jsonl")
     errors = []
 
@@ -351,7 +345,7 @@ def test_the_full_preset_plans_the_papers_protocol():
     eps = [e for u in units for e in u.episodes]
     table1 = [e for u in units for e in u.episodes if "destructive" in u.experiments[e.key]]
     assert len(table1) == 4 * 10 * 4 * 10 * 50  # suites x perturbations (Swap too) x methods x tasks x 50 episodes
-    assert {e.init_state for e in eps} == set(range(50))
+    assert {e.episode.init_state for e in eps} == set(range(50))
     assert len({e.key for e in eps}) == len(eps)
     # Table 6: one MCSI policy per teacher, each on R1-R4 from both sources
     table6 = [e for u in units for e in u.episodes if "mcsi_teachers" in u.experiments[e.key]]
@@ -392,18 +386,18 @@ def test_evaluate_and_rss_gym_eval_run_the_same_episodes(tmp_path):
 
     for label, name, params in (("Origin", "origin", None), ("M2", "mask", {"p": 0.2}), ("M6", "mask", {"p": 0.6})):
         api = evaluate(act, "goal", episodes_per_task=1, perturbation=name, perturbation_params=params, num_envs=5)
-        cli_rows = sorted((r for r in rows if r["perturbation"] == label), key=lambda r: r["task"])
+        cli_rows = sorted((r for r in rows if r.perturbation == label), key=lambda r: r.task)
         assert [(e.task, e.seed, e.instruction, e.success, e.steps) for e in api] == [
-            (r["task"], r["seed"], r["instruction"], r["success"], r["steps"]) for r in cli_rows
+            (r.task, r.seed, r.instruction, r.success, r.steps) for r in cli_rows
         ]
-    m2, m6 = (sorted(r["seed"] for r in rows if r["perturbation"] == p) for p in ("M2", "M6"))
+    m2, m6 = (sorted(r.seed for r in rows if r.perturbation == p) for p in ("M2", "M6"))
     assert m2 != m6  # parameters are part of the episode's identity
 
 
 def test_flow_steps_reach_the_call_and_leave_the_cached_policy_as_it_is():
     import torch
 
-    from rss_gym.benchmark.policy_source import Actor
+    from rss_gym.evaluation.policy_source import Actor
     from rss_gym.policies import PolicyConfig, build_policy
 
     policy = build_policy(PolicyConfig(head="flow", state_dim=184, horizon=4, hidden=32, flow_steps=10)).eval()
@@ -423,3 +417,42 @@ def test_flow_steps_reach_the_call_and_leave_the_cached_policy_as_it_is():
     assert len(counted) == 3 and policy.config.flow_steps == 10
     with pytest.raises(ValueError, match="needs a flow policy"):
         Actor(build_policy(PolicyConfig(head="gaussian", state_dim=184, hidden=32))).act_fn(1.0, flow_steps=2)
+
+
+def test_evaluate_rss_gym_eval_and_the_benchmark_give_the_same_rows(tiny_run, tmp_path):
+    """One episode, one seed, one row: the Python API, the CLI and the benchmark run the same
+    episodes (parameterised perturbations included) and record the same outcomes."""
+    from rss_gym.evaluation import evaluate
+    from rss_gym.evaluation.policy_source import load_actor
+
+    ckpt = tiny_run / "policies" / "all" / "base"
+    bench = [
+        r
+        for r in read_rows(tiny_run / "results.jsonl")
+        if r.policy == "base" and r.perturbation in ("Origin", "M4") and r.gamma in (1.0, 1.5)
+    ]
+    cli_rows = run_eval(str(ckpt), tmp_path / "cli", "Origin,M4", "1.0,1.5")
+    actor = load_actor(str(ckpt))
+    api = [
+        (row, gamma)
+        for gamma in (1.0, 1.5)
+        for name, params in (("origin", None), ("mask", {"p": 0.4}))
+        for row in evaluate(actor.act_fn(gamma), "goal", episodes_per_task=1, perturbation=name,
+                            perturbation_params=params, num_envs=4)
+    ]  # fmt: skip
+
+    def outcome(r, gamma=None):
+        g = r.gamma if gamma is None else gamma
+        return (r.suite, r.task, r.init_state, r.perturbation_spec, g, r.seed, r.instruction, r.success, r.steps)
+
+    assert len(bench) == 40 and {r.perturbation_spec for r in bench} == {"origin", "mask:p=0.4"}
+    assert sorted(map(outcome, bench)) == sorted(map(outcome, cli_rows)) == sorted(outcome(r, g) for r, g in api)
+    assert len({r.seed for r in bench}) == 20  # the seed is the episode's: the same at every gamma
+
+
+def test_the_report_of_rss_gym_eval_shows_every_gamma_its_rows_hold(tmp_path):
+    run_eval("benchmark_fixtures.user_policy:make", tmp_path / "g", "Origin", "1.0,1.5,2.0")
+    report = (tmp_path / "g" / "report.md").read_text()
+    section = report.split("\n## Steering-coefficient ablation\n")[1].split("\n## ")[0]
+    assert "Not run" not in section
+    assert all(f"| {g} |" in section for g in ("1.0 (no steering)", "1.5", "2.0"))

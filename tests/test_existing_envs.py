@@ -80,6 +80,11 @@ def test_fetch_experts_reach_the_named_goal(base):
     assert wins >= 9
 
 
+def test_fetch_slide_has_no_expert():
+    with pytest.raises(TypeError, match="no scripted expert for FetchSlide"):
+        rss_gym.expert(gym.make("rss_gym/FetchSlideLang-v0"))
+
+
 def test_kitchen_lang_names_one_subtask_and_checks_it():
     env = gym.make("rss_gym/FrankaKitchenLang-v0", task="microwave")
     check_env(env.unwrapped, skip_render_check=True)

@@ -151,7 +151,7 @@ def test_image_observations_through_the_cnn(head):
 @pytest.mark.parametrize("encoder", ["hashing", "minilm"])
 def test_an_instruction_embedding_does_not_depend_on_what_else_is_in_the_batch(encoder):
     """To the last bit: evaluations see the same strings in different batches, and must not drift."""
-    from rss_gym.policies.text_encoders import HashingTextEncoder, MiniLMEncoder
+    from rss_gym.text_encoders import HashingTextEncoder, MiniLMEncoder
 
     torch.manual_seed(0)
     make = (lambda: HashingTextEncoder().eval()) if encoder == "hashing" else MiniLMEncoder
@@ -167,8 +167,8 @@ def test_an_instruction_embedding_does_not_depend_on_what_else_is_in_the_batch(e
 def test_a_pixel_policy_trains_on_camera_demos_and_evaluates_from_the_cli(tmp_path):
     from click.testing import CliRunner
 
-    from rss_gym.benchmark.results import read_rows
     from rss_gym.cli import main
+    from rss_gym.evaluation.results import read_rows
 
     path = tmp_path / "goal_pixels32.hdf5"
     collect_demos("goal", path, 2, tasks=[7], obs_mode="pixels", image_size=32, workers=1, progress=False)
@@ -185,7 +185,7 @@ def test_a_pixel_policy_trains_on_camera_demos_and_evaluates_from_the_cli(tmp_pa
     result = CliRunner().invoke(main, [*args, "--gammas", "1.5", "--episodes", "1", "--out", str(tmp_path / "ev")])
     assert result.exit_code == 0, result.output
     rows = read_rows(tmp_path / "ev" / "results.jsonl")
-    assert len(rows) == 10 and all(r["error"] is None for r in rows), [r["error"] for r in rows][:1]
+    assert len(rows) == 10 and all(r.error is None for r in rows), [r.error for r in rows][:1]
 
 
 def test_instruction_sensitivity_is_zero_for_a_policy_that_ignores_the_instruction():
@@ -305,8 +305,8 @@ def test_the_pointer_hands_the_head_the_entries_of_the_entities_in_the_scene():
 
 
 def test_bf16_training_learns_like_fp32_and_keeps_the_text_cache_in_full_precision(demos):
-    from rss_gym.policies.text_encoders import MiniLMEncoder
     from rss_gym.policies.training import uses_bf16
+    from rss_gym.text_encoders import MiniLMEncoder
 
     with pytest.raises(ValueError, match="unknown precision 'half'.*'bf16'"):
         uses_bf16("half")

@@ -1,3 +1,4 @@
+import dataclasses
 import doctest
 import itertools
 import json
@@ -7,13 +8,14 @@ import pytest
 from rss_gym.benchmark import stats
 from rss_gym.benchmark.report import render_report, write_report
 from rss_gym.benchmark.stats import newcombe_diff, wilson
+from rss_gym.evaluation.results import EpisodeRow
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 _keys = itertools.count()
 
 METHOD_FIELDS = {  # method: (policy, training, gamma)
-    "base": ("base", "plain", 1.0),
-    "+RAS": ("base", "plain", 2.0),
+    "base": ("base", "base", 1.0),
+    "+RAS": ("base", "base", 2.0),
     "+MCSI": ("mcsi", "mcsi", 1.0),
     "+RAS & MCSI": ("mcsi", "mcsi", 2.0),
 }
@@ -48,9 +50,9 @@ def episodes(successes, n, *, method="base", experiment="destructive", suite="sp
             "steps": 100,
             "wall_time": 0.5,
             "error": None,
+            "unit": "unit0",
         }
-        row.update(extra)
-        rows.append(row)
+        rows.append(EpisodeRow(**{**row, **extra}))
     return rows
 
 
@@ -164,15 +166,15 @@ def test_an_average_over_fewer_columns_is_not_compared():
 
 def test_error_rows_are_failures_and_reported():
     rows = episodes(5, 5) + episodes(5, 5, perturbation="Blank")
-    for row, message in zip(rows[:2], ("CUDA out of memory", "env crashed\ntraceback..."), strict=True):
-        row["error"] = message
+    messages = ("CUDA out of memory", "env crashed\ntraceback...")
+    rows[:2] = [dataclasses.replace(row, error=m) for row, m in zip(rows[:2], messages, strict=True)]
     report = render_report(rows, META)
     assert f"| **60.0** {interval_text(3, 5)} |" in table_line(
         section(report, "## Table 1: destructive perturbations"), "base"
     )
     errors = section(report, "## Errors")
     assert "Episodes that ended in an error: 2." in errors
-    assert f"- `{rows[0]['key']}`: CUDA out of memory" in errors and "env crashed" in errors
+    assert f"- `{rows[0].key}`: CUDA out of memory" in errors and "env crashed" in errors
     assert "traceback" not in errors
     assert "Episodes: 10, of which 2 ended in an error" in report
 
@@ -225,7 +227,7 @@ def full_rows():
 def test_write_report_writes_markdown_and_pngs(tmp_path):
     run = tmp_path / "run"
     run.mkdir()
-    text = "".join(json.dumps(r) + "\n" for r in full_rows())
+    text = "".join(r.to_json() + "\n" for r in full_rows())
     (run / "results.jsonl").write_text(text + '{"key": "cut", "succ')  # a run killed mid-write
     (run / "run.json").write_text(json.dumps(META))
     (run / "videos").mkdir()
@@ -239,7 +241,7 @@ def test_write_report_writes_markdown_and_pngs(tmp_path):
     assert "| Method | 10-steps | 100-steps | 1000-steps | Average |" in report
     expected = [
         "success_by_perturbation_destructive.png",
-        "gamma_ablation_plain.png",
+        "gamma_ablation_base.png",
         "flow_steps_ablation.png",
         "ood_adaptation.png",
     ]

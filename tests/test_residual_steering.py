@@ -8,6 +8,7 @@ from torch.distributions.transforms import TanhTransform
 
 from rss_gym.policies import FlowPolicy, PolicyConfig
 from rss_gym.wrappers import ResidualSteering
+from rss_gym.wrappers.steering_combine import SteeringRule
 
 Out = namedtuple("Out", "action value")
 
@@ -170,10 +171,26 @@ def test_a_policy_that_raises_inside_a_steered_call_raises_to_the_caller():
                 raise RuntimeError("a bug in the policy")
             return super().forward(obs)
 
-    steered = ResidualSteering(Broken(), gamma=1.5)
-    with pytest.raises(RuntimeError, match="a bug in the policy"):
+    policy = Broken()
+    steered = ResidualSteering(policy, gamma=1.5)
+    with pytest.raises(RuntimeError, match="a bug in the policy") as raised:
         steered(obs())
-    assert steered.batched  # no silent change of path
+    assert raised.traceback[-1].name == "forward"  # with the policy's own traceback
+    assert steered.batched and policy.batches == []  # no silent change of path, no second try
+    with pytest.raises(RuntimeError, match="a bug in the policy"):
+        steered(obs())  # and again: the error never switches steering to two calls
+
+
+def test_a_sampler_that_raises_inside_a_steered_call_raises_to_the_caller():
+    class BrokenFlow(FlowPolicy):
+        def velocity(self, x_t, t, obs, context=None):
+            raise RuntimeError("a bug in the velocity")
+
+    policy = BrokenFlow(PolicyConfig(head="flow", state_dim=3, horizon=2, hidden=16, text_dim=8)).eval()
+    steered = ResidualSteering(policy, gamma=2.0)
+    with torch.no_grad(), pytest.raises(RuntimeError, match="a bug in the velocity") as raised:
+        steered(obs(b=2))
+    assert raised.traceback[-1].name == "velocity" and steered.batched
 
 
 def test_instruction_as_keyword_token_ids_and_callable_null():
@@ -215,9 +232,13 @@ def test_adaptive_mode_falls_back_to_cond_when_the_instruction_says_nothing():
     torch.testing.assert_close(steered(strong), lin(cond, null, 3.0))
 
 
-def test_flow_policy_is_guided_at_every_denoising_step():
+def _small_flow(cls=FlowPolicy):
     torch.manual_seed(0)
-    policy = FlowPolicy(PolicyConfig(head="flow", state_dim=3, horizon=4, flow_steps=5, hidden=32, text_dim=16)).eval()
+    return cls(PolicyConfig(head="flow", state_dim=3, horizon=4, flow_steps=5, hidden=32, text_dim=16)).eval()
+
+
+def test_flow_policy_is_guided_at_every_denoising_step():
+    policy = _small_flow()
     o = obs(b=3)
     noise = torch.randn(3, 4, 4)
     steered = ResidualSteering(policy, gamma=2.0)
@@ -230,6 +251,50 @@ def test_flow_policy_is_guided_at_every_denoising_step():
             x = x + 0.2 * v
     torch.testing.assert_close(out, x)
     assert steered.calls == 5  # one batched call per step
+
+
+def test_flow_context_is_computed_once_per_sample_and_matches_the_per_step_guide():
+    class Counting(FlowPolicy):
+        contexts = 0
+
+        def context(self, obs):
+            self.contexts += 1
+            return super().context(obs)
+
+    policy = _small_flow(Counting)
+    o = obs(b=3)
+    noise = torch.randn(3, 4, 4)
+    steered = ResidualSteering(policy, gamma=2.0)
+    with torch.no_grad():
+        out = steered(o, noise=noise)
+        assert policy.contexts == 1 and steered.calls == 5  # one doubled context, one velocity per step
+        per_step = policy.sample(o, velocity_fn=ResidualSteering(policy, gamma=2.0).guide(policy.velocity), noise=noise)
+        torch.testing.assert_close(out, per_step, rtol=0, atol=0)
+        torch.manual_seed(5)
+        drawn = steered(o)
+        torch.manual_seed(5)
+        assert torch.equal(drawn, steered(o))  # the same seed, the same chunk
+        plain = policy(o, noise=noise)
+        assert torch.equal(ResidualSteering(policy, gamma=1.0)(o, noise=noise), plain)
+
+
+def test_a_sampler_that_cannot_take_a_doubled_batch_is_steered_with_two_calls():
+    class FirstRowsOnly(FlowPolicy):
+        def context(self, obs):
+            return super().context(obs)[:3]  # a fixed-batch encoder: answers 3 rows whatever it gets
+
+    policy = _small_flow(FirstRowsOnly)
+    o = obs(b=3)
+    noise = torch.randn(3, 4, 4)
+    steered = ResidualSteering(policy, gamma=2.0)
+    with torch.no_grad():
+        out = steered(o, noise=noise)
+        x, null_obs = noise.clone(), {**o, "instruction": [policy.null_instruction] * 3}
+        for i in range(5):
+            t = torch.full((3,), i / 5)
+            x = x + 0.2 * lin(policy.velocity(x, t, o), policy.velocity(x, t, null_obs), 2.0)
+    torch.testing.assert_close(out, x)
+    assert not steered.batched and steered.calls == 10  # seen once, by the context's batch size: two calls a step
 
 
 def test_step_interval_and_schedule():
@@ -256,3 +321,32 @@ def test_errors_name_the_problem():
         ResidualSteering(OutsidePolicy())(torch.zeros(2, 3))
     with pytest.raises(ValueError, match="valid schedules"):
         ResidualSteering(OutsidePolicy(), schedule="warp")
+
+
+def test_the_combination_is_pure_and_the_same_from_two_outputs_or_one_of_2b():
+    policy = OutsidePolicy("nested")
+    o = obs()
+    cond, null = reference(policy, o, 2.0)
+    rule = SteeringRule(2.0)
+    both = policy({"state": torch.cat([o["state"]] * 2), "instruction": o["instruction"] + [""] * 6})
+    pair, halves = rule.combine(cond, null), rule.combine_halves(both, 6)
+    torch.testing.assert_close(pair["a"], halves["a"])
+    torch.testing.assert_close(pair["b"][1].value, halves["b"][1].value)
+    torch.testing.assert_close(pair["a"], lin(cond["a"], null["a"], 2.0))
+    assert rule.is_identity(1.0) and not rule.is_identity() and SteeringRule(0.0, formulation="cond").is_identity()
+    ramp = SteeringRule(3.0, start=0.5, schedule="linear_decay")
+    assert ramp.step_gamma(torch.tensor(0.2)) is None and ramp.step_gamma(torch.tensor(0.75)) == 2.0
+    with pytest.raises(TypeError, match="no batch of 12"):
+        rule.combine_halves(cond, 6)  # an output of batch B is no output of 2B
+    with pytest.raises(ValueError, match=r"rescale must be in \[0, 1\]"):
+        SteeringRule(rescale=2.0)
+
+
+def test_the_steering_is_a_residual_steering_and_keeps_the_policy_attributes():
+    policy = _small_flow()
+    steered = ResidualSteering(policy, gamma=1.5)
+    assert isinstance(steered, ResidualSteering) and steered.rule.gamma == 1.5
+    steered.gamma = 2.0
+    assert steered.rule.gamma == 2.0 and steered.to_action == policy.to_action
+    with pytest.raises(TypeError, match="stable-baselines3"):
+        steered.predict({"state": torch.zeros(1, 3), "instruction": ["go"]})

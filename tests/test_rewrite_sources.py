@@ -14,7 +14,7 @@ import yaml
 from test_teachers import _ChatServer
 
 import rss_gym
-from rss_gym.benchmark.results import read_rows
+from rss_gym.evaluation.results import read_rows
 from rss_gym.instruction_space import INSTRUCTION_CHARSET
 from rss_gym.language import perturb
 from rss_gym.language.rewrite_sources import PACKAGED, rewrite_source, rewrite_table
@@ -99,11 +99,11 @@ def test_eval_on_ones_own_rewrites_and_a_bad_table_fails_before_any_episode(tmp_
     rows = read_rows(out / "results.jsonl")
     assert len(rows) == 30
     for r in rows:
-        if r["perturbation"] == "Origin":
-            assert r["instruction"] == r["instruction_original"]
+        if r.perturbation == "Origin":
+            assert r.instruction == r.instruction_original
         else:
-            assert [r["instruction"]] == table[r["instruction_original"]][r["perturbation"].lower()]
-            assert r["perturbation_spec"] == f"rewrite:source=my_table,variant={r['perturbation'].lower()}"
+            assert [r.instruction] == table[r.instruction_original][r.perturbation.lower()]
+            assert r.perturbation_spec == f"rewrite:source=my_table,variant={r.perturbation.lower()}"
     assert json.loads((out / "run.json").read_text())["config"]["rewrites"] == {"my_table": {"file": str(path)}}
     del table[GOAL[4]]["r2"]
     path.write_text(yaml.safe_dump(table))

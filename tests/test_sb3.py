@@ -7,6 +7,8 @@ from stable_baselines3 import A2C, DQN, PPO, SAC, TD3
 from rss_gym.wrappers import ResidualSteering
 from rss_gym.wrappers.language_conditioned import LanguageConditioned
 from rss_gym.wrappers.sb3 import InstructionEncoding, LanguageFeaturesExtractor
+from rss_gym.wrappers.sb3_steering import SB3Steering
+from rss_gym.wrappers.steering_combine import SteeringRule
 
 
 def make(env_id: str, encoding: str = "tokens"):
@@ -47,16 +49,24 @@ def test_continuous_sb3_models_are_steered_as_null_plus_gamma_delta(algo):
             c, n = f(t), f(nt)
             expected = torch.tanh(n + 2.0 * (c - n))
     plain, _ = model.predict(batch, deterministic=True)
-    with ResidualSteering(model, gamma=2.0) as steered:
-        action, _ = steered.predict(batch, deterministic=True)
+    own_predict = model.policy._predict
+    steered = ResidualSteering(model, gamma=2.0)
+    assert isinstance(steered, ResidualSteering)
+    action, _ = steered.predict(batch, deterministic=True)
     expected = expected.numpy()
     if algo in (PPO, A2C):
         expected = np.clip(expected, env.action_space.low, env.action_space.high)
     else:
         expected = model.policy.unscale_action(expected)
     np.testing.assert_allclose(action, expected, rtol=1e-5, atol=1e-5)
-    after, _ = model.predict(batch, deterministic=True)
-    np.testing.assert_allclose(after, plain)  # restored
+    # the model is not modified: its own _predict in place, its plain predict as before
+    assert model.policy._predict == own_predict and "_predict" not in vars(model.policy)
+    np.testing.assert_array_equal(model.predict(batch, deterministic=True)[0], plain)
+    # one observation, not a batch: the shape predict gives it
+    single = {k: v[0] for k, v in batch.items()}
+    one, _ = steered.predict(single, deterministic=True)
+    assert one.shape == env.action_space.shape
+    np.testing.assert_allclose(one, expected[0], rtol=1e-5, atol=1e-5)
 
 
 def test_discrete_sb3_models_ppo_categorical_and_dqn_q_values():
@@ -76,8 +86,12 @@ def test_discrete_sb3_models_ppo_categorical_and_dqn_q_values():
         expected = (n + 3.0 * (c - n)).argmax(-1).numpy()
         steered = ResidualSteering(model, gamma=3.0)
         action, _ = steered.predict(batch, deterministic=True)
-        steered.restore()
         np.testing.assert_array_equal(action, expected)
+        two_calls, _ = ResidualSteering(model, gamma=3.0, batched=False).predict(batch, deterministic=True)
+        np.testing.assert_array_equal(two_calls, expected)
+    model.exploration_rate = 1.0  # DQN explores when not deterministic, as its own predict does
+    actions, _ = ResidualSteering(model, gamma=3.0).predict(batch, deterministic=False)
+    assert actions.shape == (2,) and all(env.action_space.contains(int(a)) for a in actions)
 
 
 def test_sb3_steering_gamma_one_and_minilm_encoding():
@@ -87,9 +101,24 @@ def test_sb3_steering_gamma_one_and_minilm_encoding():
     model.learn(128)
     obs, _ = env.reset(seed=0)
     plain, _ = model.predict(obs, deterministic=True)
-    with ResidualSteering(model, gamma=1.0) as steered:
-        same, _ = steered.predict(obs, deterministic=True)
+    same, _ = ResidualSteering(model, gamma=1.0).predict(obs, deterministic=True)
     np.testing.assert_allclose(same, plain)
+
+
+def test_sb3_steering_is_explicit_and_names_misuse():
+    env = make("Pendulum-v1")
+    model = PPO("MultiInputPolicy", env, n_steps=64, batch_size=32, **kw())
+    steered = SB3Steering(model, SteeringRule(2.0))  # the SB3 adapter on its own, with a rule
+    obs, _ = env.reset(seed=0)
+    a, _ = steered.predict(obs, deterministic=True)
+    b, _ = ResidualSteering(model, gamma=2.0).predict(obs, deterministic=True)
+    np.testing.assert_array_equal(a, b)
+    with pytest.raises(TypeError, match="predict"):
+        ResidualSteering(model)(obs)
+    with pytest.raises(TypeError, match="predict"):
+        ResidualSteering(lambda o: o["state"]).predict(obs)
+    with pytest.raises(ValueError, match="does not fit"):
+        ResidualSteering(model, null=np.zeros(3)).predict(obs, deterministic=True)
 
 
 @pytest.mark.parametrize("reward_type", ["sparse", "dense"])

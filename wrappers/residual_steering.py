@@ -3,32 +3,29 @@
 ``out = null + gamma * (cond - null)``: gamma = 1 is the plain policy, gamma > 1 amplifies what
 the instruction changes. For iterative samplers (flow matching, diffusion) the combination is
 applied to the velocity at every denoising step, both branches sharing x_t and the noise.
+
+This module is the call adapter for torch policies: it finds the instruction in a call, builds
+the null, doubles the batch and runs the policy; the combination itself is
+:class:`~rss_gym.wrappers.steering_combine.SteeringRule`'s, and a stable-baselines3 model is
+steered by :class:`~rss_gym.wrappers.sb3_steering.SB3Steering`.
 """
 
 from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import torch
+from stable_baselines3.common.base_class import BaseAlgorithm
 
-from rss_gym.wrappers.steering_combine import FORMULATIONS, Combination, first_tensor, split
+from rss_gym.wrappers.sb3_steering import SB3Steering
+from rss_gym.wrappers.steering_combine import SteeringOutput, SteeringRule, batch_size, split
+
+__all__ = ["ResidualSteering", "SteeringOutput"]
 
 log = logging.getLogger(__name__)
-SCHEDULES = ("constant", "linear_decay", "linear_rise")
-
-
-@dataclass
-class SteeringOutput:
-    """What the last steered call computed: both branches, the result, and ||cond - null|| per sample."""
-
-    cond: Any
-    null: Any
-    guided: Any
-    delta_norm: torch.Tensor | None
 
 
 class ResidualSteering:
@@ -44,30 +41,27 @@ class ResidualSteering:
     warning), and ``batched=False`` asks for two calls from the start. An error raised by the
     policy reaches the caller as it is: it never changes the path.
 
-    Knobs, after diffusers' guiders: ``formulation`` ``"null"`` (null + gamma*delta) or ``"cond"``
-    (cond + gamma*delta); ``gamma`` a float or a per-dimension tensor; ``rescale`` (guidance
-    rescale phi); for samplers, ``start`` / ``stop`` (the share of the denoising process where
-    steering acts), ``schedule`` (``constant``, ``linear_decay``, ``linear_rise`` or a callable
-    ``progress -> gamma``) and ``progress`` (maps the sampler's t to [0, 1]). ``adaptive=tau``
-    falls back toward the conditional output when ||delta|| / ||cond|| is under tau, i.e. when the
-    instruction carries no signal (the paper's limitation on "do something"). With gamma at its
-    identity value (1 for ``"null"``, 0 for ``"cond"``) no second pass is run.
+    The knobs (``formulation``, ``gamma``, ``rescale``, ``start`` / ``stop``, ``schedule``,
+    ``progress``, ``adaptive``, ``log_std``) are :class:`SteeringRule`'s, after diffusers'
+    guiders; :attr:`rule` holds them. With gamma at its identity value (1 for ``"null"``, 0 for
+    ``"cond"``) no second pass is run. ``diagnostics=True`` keeps the last call's branches in
+    :attr:`last` (a :class:`SteeringOutput`).
 
-    A stable-baselines3 model is steered through its policy's ``_predict``, so that
-    ``ResidualSteering(model).predict(obs)`` keeps ``predict()``'s conveniences.
+    A sampler (a policy with ``sample(..., velocity_fn=)`` and ``velocity(x_t, t, ...)``) is
+    guided at every denoising step. One that also has ``context(obs)``, the part of its velocity
+    that does not change between steps, with ``velocity(x_t, t, obs, context=...)`` (rss-gym's
+    flow head) gets the instruction found, the batch doubled and the cond and null context
+    computed once per sample; each step then runs only the velocity on the doubled x_t.
+
+    A stable-baselines3 model is steered by :class:`SB3Steering`:
+    ``ResidualSteering(model).predict(obs)`` works as ``model.predict(obs)``, and the model is
+    left as it is.
 
     >>> import torch
     >>> policy = lambda obs: torch.tensor([[1.0 if t else 0.0] for t in obs["instruction"]])
     >>> ResidualSteering(policy, gamma=1.5)({"instruction": ["put the bowl on the plate"]})
     tensor([[1.5000]])
     """
-
-    def __new__(cls, policy: Any = None, *args, **kwargs):
-        if cls is ResidualSteering and _is_sb3_model(policy):
-            from rss_gym.wrappers.sb3 import SB3ResidualSteering
-
-            return SB3ResidualSteering(policy, *args, **kwargs)
-        return super().__new__(cls)
 
     def __init__(
         self,
@@ -87,28 +81,33 @@ class ResidualSteering:
         batched: bool = True,
         diagnostics: bool = False,
     ):
-        if formulation not in FORMULATIONS:
-            raise ValueError(f"unknown formulation {formulation!r}; valid formulations: {list(FORMULATIONS)}")
-        if not callable(schedule) and schedule not in SCHEDULES:
-            raise ValueError(f"unknown schedule {schedule!r}; valid schedules: {list(SCHEDULES)} or a callable")
-        if not 0.0 <= start <= stop <= 1.0:
-            raise ValueError(f"need 0 <= start <= stop <= 1, got start={start}, stop={stop}")
-        if not 0.0 <= rescale <= 1.0:
-            raise ValueError(f"rescale must be in [0, 1], got {rescale}")
-        if null is None:  # the policy's own null (our BC policies record theirs), else the empty string
-            null = getattr(policy, "null_instruction", "")
-        self.policy, self.instruction_key, self.null = policy, instruction_key, null
-        self.gamma = gamma if isinstance(gamma, torch.Tensor) else float(gamma)
-        self.formulation, self.rescale, self.log_std = formulation, rescale, log_std
-        self.start, self.stop, self.schedule, self.adaptive = start, stop, schedule, adaptive
-        self.progress = progress or (lambda t: float(torch.as_tensor(t, dtype=torch.float32).mean()))
+        self.rule = SteeringRule(
+            gamma,
+            formulation=formulation,
+            rescale=rescale,
+            start=start,
+            stop=stop,
+            schedule=schedule,
+            progress=progress,
+            adaptive=adaptive,
+            log_std=log_std,
+        )
+        self.policy, self.instruction_key = policy, instruction_key
         self.batched, self.diagnostics = batched, diagnostics
+        self.sb3: SB3Steering | None = None
+        if isinstance(policy, BaseAlgorithm):
+            if diagnostics:
+                raise ValueError("diagnostics=True is for torch policies, not for stable-baselines3 models")
+            self.sb3 = SB3Steering(policy, self.rule, null=null, instruction_key=instruction_key, batched=batched)
+            null = self.sb3.null
+        elif null is None:  # the policy's own null (our BC policies record theirs), else the empty string
+            null = getattr(policy, "null_instruction", "")
+        self.null = null
         self._doubled_checked = False  # whether the first answer to a 2B batch was looked at
-        self.identity = 1.0 if formulation == "null" else 0.0
         self.last: SteeringOutput | None = None
-        self.calls = 0  # forwards of the wrapped function, for measuring
-        # An iterative sampler (sample + velocity, e.g. a flow policy) is guided at every step.
-        self._iterative = callable(getattr(policy, "sample", None)) and callable(getattr(policy, "velocity", None))
+        self.calls = 0  # forwards of the wrapped function (a sampler's velocity calls), for measuring
+        self._sampler = callable(getattr(policy, "sample", None)) and callable(getattr(policy, "velocity", None))
+        self._staged = self._sampler and callable(getattr(policy, "context", None))
 
     def __getattr__(self, name: str) -> Any:  # the policy's other attributes, e.g. to_action
         if name == "policy":
@@ -118,30 +117,180 @@ class ResidualSteering:
     def __repr__(self) -> str:
         return f"ResidualSteering({self.policy!r}, gamma={self.gamma})"
 
-    # ---- gamma ------------------------------------------------------------------------
+    @property
+    def gamma(self) -> float | torch.Tensor:
+        return self.rule.gamma
 
-    def _is_identity(self, gamma) -> bool:
-        return not isinstance(gamma, torch.Tensor) and gamma == self.identity
+    @gamma.setter
+    def gamma(self, gamma: float | torch.Tensor) -> None:
+        self.rule.gamma = gamma
 
     def gamma_at(self, progress: float):
         """The gamma the schedule gives at ``progress`` in [0, 1] of a sampler's run."""
-        if callable(self.schedule):
-            return self.schedule(progress)
-        span = max(self.stop - self.start, 1e-8)
-        frac = min(max((progress - self.start) / span, 0.0), 1.0)
-        weight = {"constant": 1.0, "linear_decay": 1.0 - frac, "linear_rise": frac}[self.schedule]
-        return self.identity + (self.gamma - self.identity) * weight
+        return self.rule.gamma_at(progress)
 
-    def _combination(self, gamma, cond: Any = None, null: Any = None) -> Combination:
-        """The rule for one call; in the adaptive mode it needs both branches to weigh each sample."""
-        weight = None
-        if self.adaptive is not None and cond is not None:
-            c = first_tensor(cond)
-            if c is not None:
-                d = (c - first_tensor(null)).flatten(1).norm(dim=1)
-                ratio = d / c.flatten(1).norm(dim=1).clamp(min=1e-8)
-                weight = (ratio / self.adaptive).clamp(0.0, 1.0)
-        return Combination(gamma, self.formulation, self.rescale, self.log_std, weight)
+    # ---- public --------------------------------------------------------------------------
+
+    def __call__(self, *args, **kwargs) -> Any:
+        if self.sb3 is not None:
+            raise TypeError(
+                "a stable-baselines3 model is steered through predict(): ResidualSteering(model).predict(obs)"
+            )
+        if self._sampler:
+            return self.sample(*args, **kwargs)
+        if self.rule.is_identity():
+            self.calls += 1
+            return self.policy(*args, **kwargs)
+        return self._steer(self.policy, None, args, kwargs)
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = False):
+        """A stable-baselines3 model's steered ``predict``: the same arguments and result."""
+        if self.sb3 is None:
+            raise TypeError("predict() steers a stable-baselines3 model; call the steering as the policy: steered(obs)")
+        return self.sb3.predict(observation, state, episode_start, deterministic)
+
+    def act(self, obs: Mapping[str, Any]) -> np.ndarray:
+        """Steered actions for env observations, for rss-gym policies (``LanguagePolicy.act``)."""
+        return self.policy.act(obs, model=self)
+
+    def sample(self, *args, **kwargs) -> Any:
+        """The sampler's ``sample(*args, **kwargs)``, guided at every denoising step."""
+        policy = self.policy
+        if not self._staged:
+            return policy.sample(*args, velocity_fn=self.guide(policy.velocity), **kwargs)
+        if self.rule.constant and self.rule.is_identity():
+            return policy.sample(*args, **kwargs)
+        where = self._locate(args, kwargs)
+        if where[0] == "kw":  # no observation dict to take the context of
+            return policy.sample(*args, velocity_fn=self.guide(policy.velocity), **kwargs)
+        return policy.sample(*args, velocity_fn=self._staged_velocity(where, args, kwargs), **kwargs)
+
+    def guide(self, velocity_fn: Callable[..., torch.Tensor]) -> Callable[..., torch.Tensor]:
+        """A guided velocity function with ``velocity_fn``'s signature ``(x_t, t, ...)``, for samplers.
+
+        Each call finds the instruction and doubles the batch: a sampler with ``context()`` is
+        better steered by calling the steering itself (see the class docstring)."""
+
+        def guided(x_t: torch.Tensor, t: Any, *args, **kwargs) -> torch.Tensor:
+            gamma = self.rule.step_gamma(t)
+            if gamma is None:
+                self.calls += 1
+                return velocity_fn(x_t, t, *args, **kwargs)
+            return self._steer(velocity_fn, gamma, (x_t, t, *args), kwargs)
+
+        return guided
+
+    # ---- one call ------------------------------------------------------------------------
+
+    def _steer(self, fn: Callable, gamma, args: tuple, kwargs: dict) -> Any:
+        out, b = self._run(fn, args, kwargs)
+        if b is not None and not self.diagnostics:
+            return self.rule.combine_halves(out, b, gamma)
+        cond, null = out if b is None else split(out, b)
+        guided = self.rule.combine(cond, null, gamma)
+        if self.diagnostics:
+            self.last = SteeringOutput.of(cond, null, guided)
+        return guided
+
+    def _run(self, fn: Callable, args: tuple, kwargs: dict) -> tuple[Any, int | None]:
+        """``(out, b)``: the output of one forward of batch 2B (cond rows, then null rows) and B,
+        or ``((cond, null), None)`` after two calls."""
+        where = self._locate(args, kwargs)
+        instruction = self._get(where, args, kwargs)
+        null = self._null_of(instruction)
+        if self.batched and not isinstance(instruction, str):
+            b = len(instruction)
+            d_args, d_kwargs = self._doubled_call(where, args, kwargs, b, self._cat(instruction, null))
+            self.calls += 1
+            out = fn(*d_args, **d_kwargs)  # the policy's own errors reach the caller, as they are
+            if self._takes_doubled(out, b):
+                return out, b
+        self.calls += 2
+        cond = fn(*args, **kwargs)
+        n_args, n_kwargs = self._with_instruction(where, args, kwargs, null)
+        return (cond, fn(*n_args, **n_kwargs)), None
+
+    def _takes_doubled(self, out: Any, b: int, unknown: bool = False) -> bool:
+        """Whether the policy answers a batch of 2B in full, seen once, by its first answer's batch
+        size; ``unknown`` is the answer while the output has none to see (then it is asked again)."""
+        if self._doubled_checked:
+            return self.batched
+        got = batch_size(out)
+        if got is None and unknown:
+            return True
+        self._doubled_checked = True
+        if got != 2 * b:
+            log.warning(
+                "the policy answered a doubled batch of %d with a batch of %s: steering with two calls", 2 * b, got
+            )
+            self.batched = False
+        return self.batched
+
+    def _staged_velocity(self, where: tuple[str, Any], args: tuple, kwargs: dict) -> Callable[..., torch.Tensor]:
+        """The guided velocity of one ``sample()`` of a sampler with ``context()``: the cond and
+        null contexts are computed here, once; each step runs the velocity on the doubled x_t."""
+        policy, rule, key = self.policy, self.rule, self.instruction_key
+        velocity = policy.velocity
+        obs = args[where[1]] if where[0] == "arg" else kwargs[where[1]]
+        instruction = obs[key]
+        null = self._null_of(instruction)
+        null_obs = {**obs, key: null}
+        b = len(instruction)
+        contexts: dict[str, Any] = {}
+
+        def context(branch: str) -> Any:  # the cond or null context, computed when first needed
+            if branch not in contexts:
+                contexts[branch] = policy.context(obs if branch == "cond" else null_obs)
+            return contexts[branch]
+
+        doubled = both = None
+        if self.batched and not isinstance(instruction, str):
+            doubled = self._double_dict(obs, b, self._cat(instruction, null))
+            both = policy.context(doubled)
+            if not self._takes_doubled(both, b, unknown=True):
+                doubled = None
+
+        steady = rule.constant and not rule.is_identity() and rule.adaptive is None and not self.diagnostics
+        if steady and doubled is not None and self._doubled_checked:
+            # every step the same: one velocity at 2B and one combination, and no more work than that
+            combination = rule.combination()
+            w, halves = combination.lerp_weight, combination.halves
+
+            def steady_step(x_t: torch.Tensor, t: Any, *_) -> torch.Tensor:
+                self.calls += 1
+                tt = torch.cat([t, t]) if type(t) is torch.Tensor and t.dim() and t.shape[0] == b else t
+                v = velocity(torch.cat([x_t, x_t]), tt, doubled, context=both)
+                if w is not None and type(v) is torch.Tensor and v.dim() and v.shape[0] == 2 * b:
+                    return torch.lerp(v[b:], v[:b], w)  # halves(v, b) for a tensor, written out: it runs every step
+                return halves(v, b)
+
+            return steady_step
+
+        def guided(x_t: torch.Tensor, t: Any, *_) -> torch.Tensor:
+            nonlocal doubled
+            gamma = rule.step_gamma(t)
+            if gamma is None:
+                self.calls += 1
+                return velocity(x_t, t, obs, context=context("cond"))
+            if doubled is not None:
+                self.calls += 1
+                out = velocity(torch.cat([x_t, x_t]), self._double(t, b), doubled, context=both)
+                if self._takes_doubled(out, b):
+                    if not self.diagnostics:
+                        return rule.combine_halves(out, b, gamma)
+                    cond, null_out = split(out, b)
+                else:
+                    doubled = None
+            if doubled is None:
+                self.calls += 2
+                cond = velocity(x_t, t, obs, context=context("cond"))
+                null_out = velocity(x_t, t, null_obs, context=context("null"))
+            guided = rule.combine(cond, null_out, gamma)
+            if self.diagnostics:
+                self.last = SteeringOutput.of(cond, null_out, guided)
+            return guided
+
+        return guided
 
     # ---- building the two branches -------------------------------------------------------
 
@@ -160,24 +309,70 @@ class ResidualSteering:
             f"or set instruction_key (got {len(args)} positional and keywords {sorted(kwargs)})"
         )
 
-    def _get(self, where, args, kwargs):
+    def _get(self, where: tuple[str, Any], args: tuple, kwargs: dict) -> Any:
         kind, at = where
         if kind == "kw":
             return kwargs[at]
         container = args[at] if kind == "arg" else kwargs[at]
         return container[self.instruction_key]
 
-    def _put(self, where, args: list, kwargs: dict, value) -> None:
-        """Put ``value`` as the instruction into ``args`` / ``kwargs`` (copies of the call's)."""
+    def _with_instruction(self, where: tuple[str, Any], args: tuple, kwargs: dict, value: Any) -> tuple[list, dict]:
+        """Copies of the call's arguments with ``value`` as the instruction."""
         kind, at = where
+        args, kwargs = list(args), dict(kwargs)
         if kind == "kw":
             kwargs[at] = value
         elif kind == "arg":
             args[at] = {**args[at], self.instruction_key: value}
         else:
             kwargs[at] = {**kwargs[at], self.instruction_key: value}
+        return args, kwargs
+
+    def _doubled_call(self, where: tuple[str, Any], args: tuple, kwargs: dict, b: int, both: Any) -> tuple[list, dict]:
+        """The call's arguments with every batch of B doubled and ``both`` (cond and null
+        instructions) as the instruction."""
+        kind, at = where
+        if kind == "arg" and len(args) == 1 and not kwargs:  # the common call: policy(obs)
+            return [self._double_dict(args[0], b, both)], {}
+        d_args = [
+            self._double_dict(a, b, both) if kind == "arg" and i == at else self._double(a, b)
+            for i, a in enumerate(args)
+        ]
+        d_kwargs = {}
+        for k, v in kwargs.items():
+            if k == at and kind != "arg":
+                d_kwargs[k] = both if kind == "kw" else self._double_dict(v, b, both)
+            else:
+                d_kwargs[k] = self._double(v, b)
+        return d_args, d_kwargs
+
+    def _double_dict(self, d: Mapping, b: int, both: Any) -> Mapping:
+        key, out = self.instruction_key, {}
+        for k, v in d.items():
+            if k == key:
+                out[k] = both
+            elif type(v) is torch.Tensor and v.dim() > 0 and v.shape[0] == b:  # the common entry, inline
+                out[k] = torch.cat([v, v])
+            else:
+                out[k] = self._double(v, b)
+        return out if type(d) is dict else type(d)(out)
+
+    def _double(self, x: Any, b: int) -> Any:
+        if isinstance(x, torch.Tensor):
+            return torch.cat([x, x]) if x.dim() > 0 and x.shape[0] == b else x
+        if isinstance(x, np.ndarray):
+            return np.concatenate([x, x]) if x.ndim > 0 and x.shape[0] == b else x
+        if isinstance(x, Mapping):
+            return type(x)({k: self._double(v, b) for k, v in x.items()})
+        if isinstance(x, list) and len(x) == b:
+            return x + x
+        if isinstance(x, tuple) and len(x) == b and not hasattr(x, "_fields"):
+            return x + x
+        return x
 
     def _null_of(self, instruction: Any) -> Any:
+        if type(instruction) is list and type(self.null) is str:  # the common case: a list of strings
+            return [self.null] * len(instruction)
         if callable(self.null):
             return self.null(instruction)
         if isinstance(self.null, str):
@@ -200,113 +395,12 @@ class ResidualSteering:
             )
         return null.to(inst).expand_as(inst)
 
-    def _double(self, x: Any, b: int) -> Any:
-        if isinstance(x, torch.Tensor):
-            return torch.cat([x, x]) if x.dim() > 0 and x.shape[0] == b else x
-        if isinstance(x, np.ndarray):
-            return np.concatenate([x, x]) if x.ndim > 0 and x.shape[0] == b else x
-        if isinstance(x, Mapping):
-            return type(x)({k: self._double(v, b) for k, v in x.items()})
-        if isinstance(x, list) and len(x) == b:
-            return x + x
-        if isinstance(x, tuple) and len(x) == b and not hasattr(x, "_fields"):
-            return x + x
-        return x
-
     @staticmethod
     def _cat(cond: Any, null: Any) -> Any:
+        if type(cond) is list and type(null) is list:
+            return cond + null
         if isinstance(cond, torch.Tensor):
             return torch.cat([cond, null])
         if isinstance(cond, np.ndarray):
             return np.concatenate([cond, null])
         return type(cond)(list(cond) + list(null)) if isinstance(cond, tuple) else list(cond) + list(null)
-
-    def _run(self, fn: Callable, args: tuple, kwargs: dict, combine_fn: Callable[[Any, int | None], Any]) -> Any:
-        """Run cond and null (one 2B forward when possible, else two calls) and hand them on.
-
-        ``combine_fn(out, b)`` gets the 2B output and B, or ``((cond, null), None)`` after two calls.
-        """
-        where = self._locate(args, kwargs)
-        instruction = self._get(where, args, kwargs)
-        null = self._null_of(instruction)
-        if self.batched and not isinstance(instruction, str):
-            b = len(instruction)
-            d_args = [self._double(a, b) for a in args]
-            d_kwargs = {k: self._double(v, b) for k, v in kwargs.items()}
-            self._put(where, d_args, d_kwargs, self._cat(instruction, null))
-            self.calls += 1
-            out = fn(*d_args, **d_kwargs)  # the policy's own errors reach the caller, as they are
-            if not self._doubled_checked:  # checked once, on the first call: did it answer all 2B?
-                self._doubled_checked = True
-                first = first_tensor(out)
-                got = None if first is None or first.dim() == 0 else first.shape[0]
-                if got != 2 * b:
-                    log.warning(
-                        "the policy answered a doubled batch of %d with a batch of %s: steering with two calls",
-                        2 * b,
-                        got,
-                    )
-                    self.batched = False
-            if self.batched:
-                return combine_fn(out, b)
-        self.calls += 2
-        cond = fn(*args, **kwargs)
-        n_args, n_kwargs = list(args), dict(kwargs)
-        self._put(where, n_args, n_kwargs, null)
-        return combine_fn((cond, fn(*n_args, **n_kwargs)), None)
-
-    def _branches(self, fn: Callable, args: tuple, kwargs: dict) -> tuple[Any, Any]:
-        """(cond, null) outputs of ``fn`` for the call."""
-        return self._run(fn, args, kwargs, lambda out, b: out if b is None else split(out, b))
-
-    def _steer(self, fn: Callable, gamma, args: tuple, kwargs: dict) -> Any:
-        def steer(out, b):
-            if b is None:
-                cond, null = out
-            elif self.diagnostics or self.adaptive is not None:
-                cond, null = split(out, b)
-            else:
-                return None, None, self._combination(gamma).halves(out, b)
-            return cond, null, self._combination(gamma, cond, null).pair(cond, null)
-
-        cond, null, guided = self._run(fn, args, kwargs, steer)
-        if self.diagnostics:
-            c, n = first_tensor(cond), first_tensor(null)
-            norm = (c - n).flatten(1).norm(dim=1) if c is not None and c.dim() > 0 else None
-            self.last = SteeringOutput(cond, null, guided, norm)
-        return guided
-
-    # ---- public --------------------------------------------------------------------------
-
-    def guide(self, velocity_fn: Callable[..., torch.Tensor]) -> Callable[..., torch.Tensor]:
-        """A guided velocity function with ``velocity_fn``'s signature ``(x_t, t, ...)``, for samplers."""
-
-        def guided(x_t: torch.Tensor, t: Any, *args, **kwargs) -> torch.Tensor:
-            p = self.progress(t)
-            gamma = self.gamma_at(p)
-            if not (self.start <= p <= self.stop) or self._is_identity(gamma):
-                self.calls += 1
-                return velocity_fn(x_t, t, *args, **kwargs)
-            return self._steer(velocity_fn, gamma, (x_t, t, *args), kwargs)
-
-        return guided
-
-    def __call__(self, *args, **kwargs) -> Any:
-        if self._iterative:
-            return self.policy.sample(*args, velocity_fn=self.guide(self.policy.velocity), **kwargs)
-        if self._is_identity(self.gamma):
-            self.calls += 1
-            return self.policy(*args, **kwargs)
-        return self._steer(self.policy, self.gamma, args, kwargs)
-
-    def act(self, obs: Mapping[str, Any]) -> np.ndarray:
-        """Steered actions for env observations, for rss-gym policies (``LanguagePolicy.act``)."""
-        return self.policy.act(obs, model=self)
-
-
-def _is_sb3_model(policy: Any) -> bool:
-    try:
-        from stable_baselines3.common.base_class import BaseAlgorithm
-    except ImportError:
-        return False
-    return isinstance(policy, BaseAlgorithm)

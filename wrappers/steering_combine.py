@@ -1,23 +1,44 @@
-"""Combining a policy's conditional and null outputs: ``null + gamma * (cond - null)``.
+"""Steering's pure combination: how a conditional and a null output become the steered output.
 
-Works on tensors, nested dicts / tuples / lists of tensors, and torch distributions: a Normal
-or Independent(Normal) by its mean (pre-squash for a TransformedDistribution), keeping the
-conditional scale unless ``log_std`` asks to combine log-scales; a Categorical by its
-log-probabilities. Anything else is returned as the conditional output.
+:class:`SteeringRule` holds the knobs, after diffusers' guiders (gamma, formulation, rescale,
+the start / stop interval and schedule of a sampler, the adaptive mode) and combines
+``null + gamma * (cond - null)`` given either both outputs (:meth:`SteeringRule.combine`) or
+one output of batch 2B whose first B rows are cond and the rest null
+(:meth:`SteeringRule.combine_halves`). It works on tensors, nested dicts / tuples / lists of
+tensors, and torch distributions: a Normal or Independent(Normal) by its mean (pre-squash for a
+TransformedDistribution), keeping the conditional scale unless ``log_std`` asks to combine
+log-scales; a Categorical by its log-probabilities. Non-floating tensors are taken from cond.
+
+Nothing here calls a policy: finding the instruction, building the null and running the two
+branches is the call adapters' job (``ResidualSteering`` for torch policies, ``SB3Steering``
+for stable-baselines3 models).
+
+>>> import torch
+>>> SteeringRule(gamma=2.0).combine(torch.tensor([3.0]), torch.tensor([1.0]))
+tensor([5.])
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import torch
 from torch.distributions import Categorical, Distribution, Independent, Normal, TransformedDistribution
 
 FORMULATIONS = ("null", "cond")
+SCHEDULES = ("constant", "linear_decay", "linear_rise")
+
+
+def mean_progress(t: Any) -> float:
+    """A sampler's time as progress in [0, 1]: the mean of ``t`` (the default ``progress``)."""
+    return float(torch.as_tensor(t, dtype=torch.float32).mean())
 
 
 def linear(cond: torch.Tensor, null: torch.Tensor, gamma, formulation: str, rescale: float) -> torch.Tensor:
+    """``null + gamma * (cond - null)`` (``"null"``) or ``cond + gamma * (cond - null)`` (``"cond"``),
+    then the guidance rescale ``rescale`` toward cond's per-sample standard deviation."""
     if rescale == 0 and isinstance(gamma, float):  # one fused op: null + w * (cond - null)
         return torch.lerp(null, cond, gamma if formulation == "null" else 1.0 + gamma)
     delta = cond - null
@@ -29,12 +50,142 @@ def linear(cond: torch.Tensor, null: torch.Tensor, gamma, formulation: str, resc
     return out
 
 
-class Combination:
-    """The steering rule of one call, applied to every leaf of an output.
+@dataclass
+class SteeringOutput:
+    """One steered call: both branches, the result, and ||cond - null|| per sample (of the first
+    floating tensor of the output: a distribution's mean or logits)."""
 
-    ``gamma`` is a float or a per-dimension tensor (over the last dimension, or the action
-    dimension of a Categorical's logits); ``weight`` (B,) in [0, 1], if given, scales each
-    sample's steering toward the identity (the adaptive mode).
+    cond: Any
+    null: Any
+    guided: Any
+    delta_norm: torch.Tensor | None
+
+    @classmethod
+    def of(cls, cond: Any, null: Any, guided: Any) -> SteeringOutput:
+        return cls(cond, null, guided, delta_norm(cond, null))
+
+
+def delta_norm(cond: Any, null: Any) -> torch.Tensor | None:
+    """||cond - null|| per sample, of the outputs' first floating tensors (None without one)."""
+    c, n = first_tensor(cond), first_tensor(null)
+    return (c - n).flatten(1).norm(dim=1) if c is not None and n is not None and c.dim() > 0 else None
+
+
+class SteeringRule:
+    """The steering rule: its knobs, and the combination of a conditional and a null output.
+
+    ``formulation`` ``"null"`` (null + gamma*delta) or ``"cond"`` (cond + gamma*delta); ``gamma``
+    a float or a per-dimension tensor (over the last dimension, or the action dimension of a
+    Categorical's logits); ``rescale`` (guidance rescale phi, in [0, 1]); for samplers,
+    ``start`` / ``stop`` (the share of the denoising process where steering acts), ``schedule``
+    (``constant``, ``linear_decay``, ``linear_rise`` or a callable ``progress -> gamma``) and
+    ``progress`` (maps the sampler's t to [0, 1]; default: its mean). ``adaptive=tau`` falls back
+    toward the conditional output when ||delta|| / ||cond|| is under tau, i.e. when the
+    instruction carries no signal. With gamma at its identity value (1 for ``"null"``, 0 for
+    ``"cond"``) the output is cond: :meth:`is_identity` tells a call adapter it needs no null.
+    """
+
+    def __init__(
+        self,
+        gamma: float | torch.Tensor = 1.5,
+        *,
+        formulation: str = "null",
+        rescale: float = 0.0,
+        start: float = 0.0,
+        stop: float = 1.0,
+        schedule: str | Callable[[float], float] = "constant",
+        progress: Callable[[Any], float] | None = None,
+        adaptive: float | None = None,
+        log_std: bool = False,
+    ):
+        if formulation not in FORMULATIONS:
+            raise ValueError(f"unknown formulation {formulation!r}; valid formulations: {list(FORMULATIONS)}")
+        if not callable(schedule) and schedule not in SCHEDULES:
+            raise ValueError(f"unknown schedule {schedule!r}; valid schedules: {list(SCHEDULES)} or a callable")
+        if not 0.0 <= start <= stop <= 1.0:
+            raise ValueError(f"need 0 <= start <= stop <= 1, got start={start}, stop={stop}")
+        if not 0.0 <= rescale <= 1.0:
+            raise ValueError(f"rescale must be in [0, 1], got {rescale}")
+        if adaptive is not None and adaptive <= 0:
+            raise ValueError(f"adaptive must be a positive threshold, got {adaptive}")
+        self.formulation, self.rescale, self.log_std, self.adaptive = formulation, rescale, log_std, adaptive
+        self.start, self.stop, self.schedule = start, stop, schedule
+        self.progress = progress or mean_progress
+        self.identity = 1.0 if formulation == "null" else 0.0
+        self.gamma = gamma
+
+    @property
+    def gamma(self) -> float | torch.Tensor:
+        return self._gamma
+
+    @gamma.setter
+    def gamma(self, gamma: float | torch.Tensor) -> None:
+        self._gamma = gamma if isinstance(gamma, torch.Tensor) else float(gamma)
+        self._combination = Combination(self._gamma, self.formulation, self.rescale, self.log_std)
+
+    def __repr__(self) -> str:
+        return f"SteeringRule(gamma={self.gamma}, formulation={self.formulation!r})"
+
+    @property
+    def constant(self) -> bool:
+        """Whether every step of a sampler is steered with :attr:`gamma` (no interval, no schedule)."""
+        return self.schedule == "constant" and self.start == 0.0 and self.stop == 1.0
+
+    def is_identity(self, gamma: float | torch.Tensor | None = None) -> bool:
+        """Whether ``gamma`` (default: :attr:`gamma`) leaves the conditional output as it is."""
+        gamma = self._gamma if gamma is None else gamma
+        return not isinstance(gamma, torch.Tensor) and gamma == self.identity
+
+    def gamma_at(self, progress: float) -> float | torch.Tensor:
+        """The gamma the schedule gives at ``progress`` in [0, 1] of a sampler's run."""
+        if callable(self.schedule):
+            return self.schedule(progress)
+        span = max(self.stop - self.start, 1e-8)
+        frac = min(max((progress - self.start) / span, 0.0), 1.0)
+        weight = {"constant": 1.0, "linear_decay": 1.0 - frac, "linear_rise": frac}[self.schedule]
+        return self.identity + (self._gamma - self.identity) * weight
+
+    def step_gamma(self, t: Any) -> float | torch.Tensor | None:
+        """The gamma of a sampler's step at time ``t``; None where the step is not steered (outside
+        ``start`` / ``stop``, or gamma at its identity value there)."""
+        if self.constant:
+            return None if self.is_identity() else self._gamma
+        p = self.progress(t)
+        gamma = self.gamma_at(p)
+        return None if not self.start <= p <= self.stop or self.is_identity(gamma) else gamma
+
+    def combination(self, gamma: Any = None, cond: Any = None, null: Any = None) -> Combination:
+        """The rule of one call with ``gamma`` (default: :attr:`gamma`); in the adaptive mode it
+        needs both branches, to weigh each sample."""
+        weight = None
+        if self.adaptive is not None and cond is not None:
+            c = first_tensor(cond)
+            if c is not None:
+                d = (c - first_tensor(null)).flatten(1).norm(dim=1)
+                ratio = d / c.flatten(1).norm(dim=1).clamp(min=1e-8)
+                weight = (ratio / self.adaptive).clamp(0.0, 1.0)
+        if weight is None and (gamma is None or gamma is self._gamma):
+            return self._combination
+        gamma = self._gamma if gamma is None else gamma
+        return Combination(gamma, self.formulation, self.rescale, self.log_std, weight)
+
+    def combine(self, cond: Any, null: Any, gamma: Any = None) -> Any:
+        """The steered output from the conditional and the null output."""
+        return self.combination(gamma, cond, null).pair(cond, null)
+
+    def combine_halves(self, out: Any, b: int, gamma: Any = None) -> Any:
+        """The steered output from one output of batch 2B: its first B rows cond, the rest null."""
+        if self.adaptive is not None:
+            cond, null = split(out, b)
+            return self.combine(cond, null, gamma)
+        return self.combination(gamma).halves(out, b)
+
+
+class Combination:
+    """``null + gamma * (cond - null)`` with fixed parameters, applied to every leaf of an output.
+
+    ``gamma`` is a float or a per-dimension tensor; ``weight`` (B,) in [0, 1], if given, scales
+    each sample's steering toward the identity (the adaptive mode).
     """
 
     def __init__(
@@ -49,6 +200,9 @@ class Combination:
         self.log_std, self.weight = log_std, weight
         self.identity = 1.0 if formulation == "null" else 0.0
         self._plain = isinstance(gamma, float) and weight is None  # the same gamma for every leaf
+        #: w when the rule on a floating tensor is one ``lerp(null, cond, w)`` (a float gamma, no
+        #: weight, no rescale), else None
+        self.lerp_weight = (gamma if formulation == "null" else 1.0 + gamma) if self._plain and rescale == 0 else None
 
     def pair(self, cond: Any, null: Any) -> Any:
         """The steered output from the conditional and the null output."""
@@ -59,6 +213,10 @@ class Combination:
 
         Builds only the steered result (no intermediate cond / null distributions): the fast path.
         """
+        w = self.lerp_weight
+        plain_tensor = type(out) is torch.Tensor and out.is_floating_point() and out.dim() and out.shape[0] == 2 * b
+        if w is not None and plain_tensor:  # a sampler's velocity, at every step: the walk's one lerp
+            return torch.lerp(out[b:], out[:b], w)
         return self._walk(out, None, b)
 
     # ---- the walk -------------------------------------------------------------------------
@@ -84,7 +242,7 @@ class Combination:
         if isinstance(c, torch.Tensor):
             if c.is_floating_point():
                 return self._lin(c, n, b)
-            return c if b is None else _halves(c, b)[0]
+            return c if b is None else _first(c, b)
         if isinstance(c, Distribution):
             return self._distribution(c, n, b)
         if isinstance(c, Mapping):
@@ -100,29 +258,26 @@ class Combination:
         return c
 
     def _distribution(self, c: Distribution, n: Distribution | None, b: int | None) -> Distribution:
-        def part(name):
-            return None if n is None else getattr(n, name)
-
+        if isinstance(c, Independent):
+            base = self._distribution(c.base_dist, None if n is None else n.base_dist, b)
+            k = c.reinterpreted_batch_ndims
+            if type(c) is Independent:
+                return rebuilt(c, base.batch_shape[: len(base.batch_shape) - k], base_dist=base)
+            return Independent(base, k, validate_args=False)
         if isinstance(c, Normal):
-            loc = self._lin(c.loc, part("loc"), b)
+            loc = self._lin(c.loc, None if n is None else n.loc, b)
             if self.log_std:
                 scale = self._lin(c.scale.log(), None if n is None else n.scale.log(), b, rescale=0.0).exp()
             else:
-                scale = c.scale if b is None else _halves(c.scale, b)[0]
+                scale = c.scale if b is None else _first(c.scale, b)
             if type(c) is Normal:
-                return _rebuilt(c, loc.shape, loc=loc, scale=scale)
+                return rebuilt(c, loc.shape, loc=loc, scale=scale)
             return Normal(loc, scale, validate_args=False)
-        if isinstance(c, Independent):
-            base = self._distribution(c.base_dist, part("base_dist"), b)
-            k = c.reinterpreted_batch_ndims
-            if type(c) is Independent:
-                return _rebuilt(c, base.batch_shape[: len(base.batch_shape) - k], base_dist=base)
-            return Independent(base, k, validate_args=False)
         if isinstance(c, TransformedDistribution):
-            base = self._distribution(c.base_dist, part("base_dist"), b)
+            base = self._distribution(c.base_dist, None if n is None else n.base_dist, b)
             return TransformedDistribution(base, c.transforms, validate_args=False)
         if isinstance(c, Categorical):
-            logits = self._lin(c.logits, part("logits"), b, categorical=True, rescale=0.0)
+            logits = self._lin(c.logits, None if n is None else n.logits, b, categorical=True, rescale=0.0)
             return Categorical(logits=logits, validate_args=False)
         raise TypeError(
             f"cannot steer a {type(c).__name__}; supported: Normal, Independent, Categorical, TransformedDistribution"
@@ -135,11 +290,17 @@ def _halves(x: torch.Tensor, b: int) -> tuple[torch.Tensor, torch.Tensor]:
     return x[:b], x[b:]
 
 
-def _rebuilt(dist: Distribution, batch_shape: torch.Size, **params: Any) -> Distribution:
+def _first(x: torch.Tensor, b: int) -> torch.Tensor:
+    if x.dim() == 0 or x.shape[0] != 2 * b:
+        raise TypeError(f"output of shape {tuple(x.shape)} has no batch of {2 * b}")
+    return x[:b]
+
+
+def rebuilt(dist: Distribution, batch_shape: torch.Size, **params: Any) -> Distribution:
     """A copy of a Normal or Independent with new parameters, without ``__init__``: built as
     torch's own ``expand`` builds one, since ``__init__``'s broadcasting and argument checks cost
     more than the steering arithmetic at batch 1. Only for those exact types, which hold nothing
-    but their parameters and shapes; the new parameters already have matching shapes."""
+    but their parameters and shapes; the new parameters must already have matching shapes."""
     new = object.__new__(type(dist))
     new.__dict__.update(dist.__dict__)
     new.__dict__.update(params)
@@ -149,7 +310,7 @@ def _rebuilt(dist: Distribution, batch_shape: torch.Size, **params: Any) -> Dist
 
 
 def first_tensor(x: Any) -> torch.Tensor | None:
-    """The first floating tensor in an output (a distribution's mean or logits), for diagnostics."""
+    """The first floating tensor in an output (a distribution's mean or logits)."""
     if isinstance(x, torch.Tensor):
         return x if x.is_floating_point() else None
     if isinstance(x, Independent | TransformedDistribution):
@@ -166,6 +327,12 @@ def first_tensor(x: Any) -> torch.Tensor | None:
             if t is not None:
                 return t
     return None
+
+
+def batch_size(x: Any) -> int | None:
+    """The batch size of an output: the first dimension of its first floating tensor."""
+    t = first_tensor(x)
+    return None if t is None or t.dim() == 0 else t.shape[0]
 
 
 def split(out: Any, b: int) -> tuple[Any, Any]:

@@ -28,19 +28,21 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 import rss_gym  # noqa: E402
-from rss_gym.benchmark.execution import execute  # noqa: E402
-from rss_gym.benchmark.plan import eval_units  # noqa: E402
-from rss_gym.benchmark.results import ResultsLog  # noqa: E402
-from rss_gym.evaluation.rollouts import EnvPool, EpisodeSpec, run_episodes  # noqa: E402
+from rss_gym.benchmark import EvalRun  # noqa: E402
+from rss_gym.evaluation.execution import execute  # noqa: E402
+from rss_gym.evaluation.results import ResultsLog  # noqa: E402
+from rss_gym.evaluation.rollouts import EnvPool, Episode, run_episodes  # noqa: E402
+from rss_gym.policies import PolicyConfig, build_policy, save_policy  # noqa: E402
+from rss_gym.wrappers import ResidualSteering  # noqa: E402
 
-_spec = importlib.util.spec_from_file_location("env_speed", Path(__file__).with_name("env_speed.py"))
-env_speed = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(env_speed)
+_spec = importlib.util.spec_from_file_location("env_step", Path(__file__).with_name("env_step.py"))
+env_step = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(env_step)
 
 
 def raw_env_rate(env_id: str, steps: int) -> float:
-    """Random-action steps per second of one bare env (the same measurement as env_speed.py)."""
-    return env_speed.steps_per_second(gym.make(env_id), steps)
+    """Random-action steps per second of one bare env (the same measurement as env_step.py)."""
+    return env_step.steps_per_second(gym.make(env_id), steps)
 
 
 def harness_rate(act, specs, pool) -> tuple[float, float]:
@@ -59,11 +61,8 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     s = rss_gym.suite(args.suite)
-    specs = [EpisodeSpec(s.name, i % len(s.tasks), i // len(s.tasks), "mask:p=0.4", i) for i in range(args.episodes)]
+    specs = [Episode(s.name, i % len(s.tasks), i // len(s.tasks), "mask:p=0.4", i) for i in range(args.episodes)]
     steps = args.episodes * s.max_episode_steps
-
-    from rss_gym.policies import PolicyConfig, build_policy, save_policy
-    from rss_gym.wrappers import ResidualSteering
 
     state_dim = gym.make(s.env_id).observation_space["state"].shape[0]
     policy = build_policy(PolicyConfig(head="gaussian", state_dim=state_dim)).eval()
@@ -74,7 +73,7 @@ def main() -> None:
     run_episodes(zero, specs[:10], num_envs=10, pool=pool)  # make the pool's envs before timing
     with tempfile.TemporaryDirectory() as tmp:
         ckpt = save_policy(policy, os.path.join(tmp, "policy"))
-        units = eval_units(str(ckpt), [s.name], ["M4"], [1.5], max(1, args.pool_episodes // len(s.tasks)))
+        units = EvalRun(str(ckpt), [s.name], ["M4"], [1.5], max(1, args.pool_episodes // len(s.tasks))).units()
         for _ in range(args.repeats):
             raw = raw_env_rate(s.env_id, steps)
             rows.setdefault("raw env (1 process)", []).append((raw / s.max_episode_steps, raw))

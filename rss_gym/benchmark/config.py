@@ -1,102 +1,253 @@
-"""The benchmark's configuration: a preset YAML (quick.yaml, full.yaml) with a user's file merged over it."""
+"""The benchmark's configuration: a preset YAML (quick.yaml, full.yaml) with a user's file merged over
+it, read into a tree of dataclasses (:class:`BenchmarkConfig`) and validated.
+
+Every key's kind comes from its field's type: an unknown key, or a value of the wrong kind, is an
+error naming the key and what is valid there. An experiment set to ``null`` is off.
+"""
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import re
+import types
+import typing
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
+from rss_gym.evaluation.labels import METHODS, OBFUSCATED_LABELS, REWRITE_VARIANTS, TRAININGS, perturbation_spec
 from rss_gym.language.rewrite_sources import rewrite_source, rewrite_table
+from rss_gym.policies.base import HEADS, NULLS, TEXT_ENCODERS
 from rss_gym.tasks import suite, tasks
 
 PRESETS = ("quick", "full")
 
-# The paper's column labels and the perturbation each stands for.
-PERTURBATION_LABELS = {
-    "Origin": "origin",
-    "Multi": "multi",
-    "Blank": "blank",
-    "Rand": "rand",
-    "M2": "mask:p=0.2",
-    "M4": "mask:p=0.4",
-    "M6": "mask:p=0.6",
-    "M8": "mask:p=0.8",
-    "Simple": "simple",
-    "Swap": "swap",
-    "R0": "r0",
-    "R1": "r1",
-    "R2": "r2",
-    "R3": "r3",
-    "R4": "r4",
-}
-TRAININGS = ("plain", "mcsi")
-OBFUSCATED_LABELS = ("R0", "R1", "R2", "R3", "R4")  # Table 2; the other labels belong to Table 1
-# The columns a rewrite source other than the grammar provides, and their variants in its table.
-REWRITE_VARIANTS = {**{label: label.lower() for label in OBFUSCATED_LABELS}, "Multi": "multi"}
-METHODS = ("base", "+RAS", "+MCSI", "+RAS & MCSI")
+__all__ = [
+    "METHODS",
+    "OBFUSCATED_LABELS",
+    "PRESETS",
+    "REWRITE_VARIANTS",
+    "TRAININGS",
+    "BenchmarkConfig",
+    "load_config",
+    "perturbation_spec",
+]
+
+
+@dataclass(frozen=True)
+class Demos:
+    episodes_per_task: int  # successful expert demonstrations per task
+    noise: float  # expert action noise
+    cache: str | None  # demonstrations are reused across runs from here (None: kept in the run)
+
+
+@dataclass(frozen=True)
+class Policy:
+    head: str
+    text_encoder: str
+    hidden: int
+    null_instruction: str
+    pointer: bool
+
+
+@dataclass(frozen=True)
+class Train:
+    steps: int
+    batch_size: int
+    lr: float
+    mcsi_k: int
+    mcsi_draws: int
+    mcsi_batch_size: int
+    cond_dropout: float
+
+
+@dataclass(frozen=True)
+class Eval:
+    episodes_per_task: int
+    gamma: float  # the steering coefficient of +RAS and +RAS & MCSI
+    batch: int  # episodes run in lockstep per work unit
+
+
+@dataclass(frozen=True)
+class SuitesExperiment:
+    """Table 1 (destructive) or Table 2 (obfuscated): the four methods on these suites and columns."""
+
+    suites: list[str]
+    perturbations: list[str]
+    episodes_per_task: int | None = None  # None: eval.episodes_per_task
+
+
+@dataclass(frozen=True)
+class TeacherExperiment:
+    """Table 5: the same policies under R1-R4 from each rewrite source."""
+
+    suite: str
+    sources: list[str]
+    perturbations: list[str]
+    methods: list[str]
+    episodes_per_task: int | None = None
+
+
+@dataclass(frozen=True)
+class McsiTeachersExperiment:
+    """Table 6: one MCSI policy per teacher, all evaluated on the same cells."""
+
+    suite: str
+    teachers: list[str]
+    sources: list[str]
+    perturbations: list[str]
+    episodes_per_task: int | None = None
+
+
+@dataclass(frozen=True)
+class OodExperiment:
+    """Table 4: trained without the held-out tasks, adapted on a few of their demonstrations."""
+
+    suite: str
+    adapt_steps: list[int]
+    adapt_demos: int
+    episodes_per_task: int
+
+
+@dataclass(frozen=True)
+class GammaExperiment:
+    suite: str
+    gammas: list[float]
+    trainings: list[str]
+    episodes_per_task: int | None = None
+
+
+@dataclass(frozen=True)
+class FlowStepsExperiment:
+    suite: str
+    steps: list[int]
+
+
+@dataclass(frozen=True)
+class Experiments:
+    destructive: SuitesExperiment | None
+    obfuscated: SuitesExperiment | None
+    teacher: TeacherExperiment | None
+    mcsi_teachers: McsiTeachersExperiment | None
+    ood: OodExperiment | None
+    gamma: GammaExperiment | None
+    flow_steps: FlowStepsExperiment | None
+
+
+@dataclass(frozen=True)
+class Videos:
+    count: int
+    suite: str
+    perturbation: str
+    size: int
+
+
+@dataclass(frozen=True)
+class BenchmarkConfig:
+    """A benchmark run's whole configuration (the preset's YAML documents every key)."""
+
+    preset: str
+    seed: int
+    suites: list[str]
+    demos: Demos
+    policy: Policy
+    train: Train
+    eval: Eval
+    rewrites: dict[str, Any] = field(default_factory=dict)  # rewrite sources by name (see rewrite_sources)
+    experiments: Experiments | None = None
+    videos: Videos | None = None
+    workers: int | None = None  # local processes (None: one per core)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The config as the plain mapping its YAML holds (saved in the run, compared on resume)."""
+        return dataclasses.asdict(self)
 
 
 def _preset(name: str) -> dict[str, Any]:
     return yaml.safe_load((Path(__file__).with_name(f"{name}.yaml")).read_text())
 
 
-def _merge(base: dict, over: dict, where: str = "") -> dict:
+def _merge(base: dict, over: dict) -> dict:
+    """``over`` merged into ``base``, key by key (a mapping over a mapping is merged in turn)."""
     out = copy.deepcopy(base)
     for key, value in over.items():
-        if key not in base:
-            raise ValueError(f"unknown config key {where + key!r}; valid keys here: {sorted(base)}")
-        if isinstance(base[key], dict) and not base[key] and isinstance(value, dict):
-            out[key] = {**copy.deepcopy(base[key]), **copy.deepcopy(value)}  # an open mapping (rewrites)
-        elif isinstance(base[key], dict) and isinstance(value, dict):
-            out[key] = _merge(base[key], value, f"{where}{key}.")
+        if isinstance(out.get(key), dict) and isinstance(value, dict):
+            out[key] = _merge(out[key], value)
         else:
-            _check_kind(where + key, base[key], value)
             out[key] = copy.deepcopy(value)
     return out
 
 
-def _check_kind(key: str, default: Any, value: Any) -> None:
-    """A value must be of its default's kind (a number for a number, a list for a list...);
-    ``null`` switches off what may be off (an experiment, the demo cache)."""
-    if value is None or default is None:
-        if value is None and isinstance(default, (bool, int, float, list)):
-            raise ValueError(f"config key {key!r} cannot be null (default: {default!r})")
-        return
-    if isinstance(default, bool):
-        ok, kind = isinstance(value, bool), "true or false"
-    elif isinstance(default, (int, float)):
-        ok, kind = isinstance(value, (int, float)) and not isinstance(value, bool), "a number"
-        if ok and isinstance(default, int) and not isinstance(value, int) and not float(value).is_integer():
-            ok, kind = False, "a whole number"
-    elif isinstance(default, list):
-        ok, kind = isinstance(value, list), "a list"
-    elif isinstance(default, dict):
-        ok, kind = isinstance(value, dict), "a mapping (or null to switch it off)"
-    else:
-        ok, kind = isinstance(value, str), "a string"
+def _kind(hint: Any) -> str:
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+        return "a mapping"
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join("null" if a is type(None) else _kind(a) for a in typing.get_args(hint))
+    return {
+        bool: "true or false",
+        int: "a whole number",
+        float: "a number",
+        str: "a string",
+        list: "a list",
+        dict: "a mapping",
+    }.get(origin or hint, str(hint))
+
+
+def _read(hint: Any, value: Any, key: str) -> Any:
+    """``value`` read as ``hint`` (a dataclass, a union with None, list[...], a scalar), or an error naming ``key``."""
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        args = typing.get_args(hint)
+        if value is None and type(None) in args:
+            return None
+        (inner,) = [a for a in args if a is not type(None)]
+        if value is None:
+            raise ValueError(f"config key {key!r} cannot be null; it must be {_kind(inner)}")
+        return _read(inner, value, key)
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+        if not isinstance(value, dict):
+            raise ValueError(f"config key {key!r} must be a mapping (or null where it may be off), got {value!r}")
+        return _build(hint, value, key + ".")
+    ok = {
+        bool: isinstance(value, bool),
+        int: isinstance(value, int) and not isinstance(value, bool),
+        float: isinstance(value, (int, float)) and not isinstance(value, bool),
+        str: isinstance(value, str),
+        list: isinstance(value, list),
+        dict: isinstance(value, dict),
+    }[origin or hint]
+    if not ok and (origin or hint) is int and isinstance(value, float) and value.is_integer():
+        return int(value)
     if not ok:
-        raise ValueError(f"config key {key!r} must be {kind}, got {value!r} (default: {default!r})")
+        raise ValueError(f"config key {key!r} must be {_kind(hint)}, got {value!r}")
+    if origin is list:
+        (item,) = typing.get_args(hint)
+        return [_read(item, v, f"{key}[{i}]") for i, v in enumerate(value)]
+    return float(value) if hint is float else value
 
 
-def perturbation_spec(label: str) -> str:
-    """The perturbation spec of a column label (``"M2"`` -> ``"mask:p=0.2"``); a spec stands for itself."""
-    if label in PERTURBATION_LABELS:
-        return PERTURBATION_LABELS[label]
-    from rss_gym.language.registry import parse_spec
+def _build(cls: type, data: dict[str, Any], where: str = "") -> Any:
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    unknown = [k for k in data if k not in names]
+    if unknown:
+        raise ValueError(f"unknown config key {where + unknown[0]!r}; valid keys here: {sorted(names)}")
+    required = [
+        f.name
+        for f in dataclasses.fields(cls)
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    ]
+    missing = [k for k in required if k not in data]
+    if missing:
+        raise ValueError(f"config key {where.rstrip('.') or 'the config'!r} needs {missing}")
+    return cls(**{k: _read(hints[k], v, where + k) for k, v in data.items()})
 
-    try:
-        parse_spec(label)
-    except ValueError as e:
-        raise ValueError(
-            f"unknown perturbation {label!r}; valid labels: {list(PERTURBATION_LABELS)}, or a spec ({e})"
-        ) from None
-    return label
 
-
-def load_config(path: str | Path | None = None, preset: str = "quick", **overrides: Any) -> dict[str, Any]:
+def load_config(path: str | Path | None = None, preset: str = "quick", **overrides: Any) -> BenchmarkConfig:
     """The preset's config with the file at ``path`` (if any) and ``overrides`` merged over it, validated."""
     user: dict[str, Any] = {}
     if path is not None:
@@ -106,85 +257,81 @@ def load_config(path: str | Path | None = None, preset: str = "quick", **overrid
         preset = user.get("preset", preset)
     if preset not in PRESETS:
         raise ValueError(f"unknown preset {preset!r}; valid presets: {list(PRESETS)}")
-    config = _preset("quick")
+    data = _preset("quick")
     if preset != "quick":
-        config = _merge(config, _preset(preset))
-    config = _merge(config, user)
-    config = _merge(config, overrides)
+        data = _merge(data, _preset(preset))
+    data = _merge(_merge(data, user), overrides)
+    config = _build(BenchmarkConfig, data)
     validate(config)
     return config
 
 
-def validate(config: dict[str, Any]) -> None:
-    from rss_gym.policies.base import HEADS, NULLS, TEXT_ENCODERS
-    from rss_gym.tasks import suite, tasks
-
-    for name in config["suites"]:
+def validate(config: BenchmarkConfig) -> None:
+    """Every name the config uses exists: suites, heads, encoders, labels, trainings, methods, sources."""
+    for name in config.suites:
         suite(name)  # raises, naming the valid suites
-    if config["policy"]["head"] not in HEADS:
-        raise ValueError(f"unknown policy.head {config['policy']['head']!r}; valid heads: {list(HEADS)}")
-    if config["policy"]["text_encoder"] not in TEXT_ENCODERS:
-        raise ValueError(
-            f"unknown policy.text_encoder {config['policy']['text_encoder']!r}; valid: {list(TEXT_ENCODERS)}"
-        )
-    if config["policy"]["null_instruction"] not in NULLS:
-        raise ValueError(
-            f"unknown policy.null_instruction {config['policy']['null_instruction']!r}; valid: {list(NULLS)}"
-        )
-    if config["eval"]["gamma"] <= 1.0:
-        raise ValueError(f"eval.gamma must be > 1 (1 is no steering), got {config['eval']['gamma']}")
+    p = config.policy
+    for key, value, valid in (
+        ("head", p.head, HEADS),
+        ("text_encoder", p.text_encoder, TEXT_ENCODERS),
+        ("null_instruction", p.null_instruction, NULLS),
+    ):
+        if value not in valid:
+            raise ValueError(f"unknown policy.{key} {value!r}; valid: {list(valid)}")
+    if config.eval.gamma <= 1.0:
+        raise ValueError(f"eval.gamma must be > 1 (1 is no steering), got {config.eval.gamma}")
     for key in ("episodes_per_task", "batch"):
-        if int(config["eval"][key]) < 1:
-            raise ValueError(f"eval.{key} must be >= 1, got {config['eval'][key]}")
-    ex = config["experiments"]
+        if getattr(config.eval, key) < 1:
+            raise ValueError(f"eval.{key} must be >= 1, got {getattr(config.eval, key)}")
+    ex = config.experiments or Experiments(None, None, None, None, None, None, None)
     for name in ("destructive", "obfuscated"):
-        if ex.get(name):
-            for s in ex[name]["suites"]:
+        if e := getattr(ex, name):
+            for s in e.suites:
                 suite(s)
-            for label in ex[name]["perturbations"]:
+            for label in e.perturbations:
                 perturbation_spec(label)
-    for name in ("ood", "gamma", "flow_steps"):
-        if ex.get(name):
-            suite(ex[name]["suite"])
-    if ex.get("gamma"):
-        bad = [t for t in ex["gamma"]["trainings"] if t not in TRAININGS]
+    for e in (ex.ood, ex.gamma, ex.flow_steps, ex.teacher, ex.mcsi_teachers):
+        if e:
+            suite(e.suite)
+    if ex.gamma:
+        bad = [t for t in ex.gamma.trainings if t not in TRAININGS]
         if bad:
             raise ValueError(f"unknown experiments.gamma.trainings {bad}; valid: {list(TRAININGS)}")
-    if ex.get("teacher"):
-        _validate_sources(config, ex["teacher"], ex["teacher"]["sources"], "teacher")
-        bad = [m for m in ex["teacher"]["methods"] if m not in METHODS]
+    if ex.teacher:
+        _validate_sources(config, ex.teacher, ex.teacher.sources, "teacher")
+        bad = [m for m in ex.teacher.methods if m not in METHODS]
         if bad:
             raise ValueError(f"unknown experiments.teacher.methods {bad}; valid: {list(METHODS)}")
-    if ex.get("mcsi_teachers"):
-        m = ex["mcsi_teachers"]
-        _validate_sources(config, m, m["sources"], "mcsi_teachers")
-        _validate_sources(config, m, m["teachers"], "mcsi_teachers", as_teachers=True)
-    if ex.get("ood"):
-        heldout = [t for t in tasks(ex["ood"]["suite"]) if t.split == "heldout"]
-        if not heldout:
-            raise ValueError(f"suite {ex['ood']['suite']!r} holds out no task for the OOD experiment")
-    workers = config.get("workers")
-    if workers is not None and int(workers) < 1:
-        raise ValueError(f"workers must be >= 1 or null, got {workers}")
+    if ex.mcsi_teachers:
+        m = ex.mcsi_teachers
+        _validate_sources(config, m, m.sources, "mcsi_teachers")
+        _validate_sources(config, m, m.teachers, "mcsi_teachers", as_teachers=True)
+    if ex.ood and not [t for t in tasks(ex.ood.suite) if t.split == "heldout"]:
+        raise ValueError(f"suite {ex.ood.suite!r} holds out no task for the OOD experiment")
+    if config.workers is not None and config.workers < 1:
+        raise ValueError(f"workers must be >= 1 or null, got {config.workers}")
 
 
 def _validate_sources(
-    config: dict[str, Any], experiment: dict, names: list, where: str, as_teachers: bool = False
+    config: BenchmarkConfig,
+    experiment: TeacherExperiment | McsiTeachersExperiment,
+    names: list[str],
+    where: str,
+    as_teachers: bool = False,
 ) -> None:
     """An experiment's rewrite sources exist and, for a file, cover its suite's tasks (read now; an
     endpoint is asked later, once, before any episode)."""
     key = "teachers" if as_teachers else "sources"
-    name = suite(experiment["suite"]).name
-    bad = [p for p in experiment["perturbations"] if p not in REWRITE_VARIANTS]
+    name = suite(experiment.suite).name
+    bad = [p for p in experiment.perturbations if p not in REWRITE_VARIANTS]
     if bad:
         raise ValueError(f"experiments.{where}.perturbations {bad}: a rewrite source gives {list(REWRITE_VARIANTS)}")
     if not names:
         raise ValueError(f"experiments.{where}.{key} is empty; give at least one")
-    defined = config.get("rewrites") or {}
-    variants = ["multi"] if as_teachers else [REWRITE_VARIANTS[p] for p in experiment["perturbations"]]
+    variants = ["multi"] if as_teachers else [REWRITE_VARIANTS[p] for p in experiment.perturbations]
     for source_name in names:
         if not re.fullmatch(r"[A-Za-z0-9_-]+", str(source_name)):
             raise ValueError(f"rewrite source name {source_name!r}: use letters, digits, '_' and '-'")
-        source = rewrite_source(source_name, defined.get(source_name))
+        source = rewrite_source(source_name, config.rewrites.get(source_name))
         if source.kind == "file":
             rewrite_table(source, [x.instruction for x in tasks(name)], variants)

@@ -7,81 +7,72 @@ uninterrupted run with the same config gives.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
-import platform
 import sys
 import time
 from dataclasses import asdict
-from importlib import metadata
 from pathlib import Path
-from typing import Any
 
+import torch
 import yaml
 
-from rss_gym.benchmark.config import PERTURBATION_LABELS
-from rss_gym.benchmark.execution import execute
+from rss_gym.benchmark.config import BenchmarkConfig
 from rss_gym.benchmark.plan import PolicyJob, build_units, find_job, policy_jobs
-from rss_gym.benchmark.results import ResultsLog, read_rows
+from rss_gym.benchmark.report import write_report
+from rss_gym.benchmark.run_files import atomic_json, atomic_text, versions
+from rss_gym.benchmark.videos import side_by_side
+from rss_gym.demos import collect_demos
+from rss_gym.demos.dataset import DemoDataset
+from rss_gym.envs.tabletop.env import state_slots
+from rss_gym.evaluation.execution import execute
+from rss_gym.evaluation.labels import PERTURBATION_LABELS, perturbation_spec
+from rss_gym.evaluation.policy_source import load_actor
+from rss_gym.evaluation.results import EpisodeRow, ResultsLog, read_rows
+from rss_gym.evaluation.rollouts import episode
 from rss_gym.language.rewrite_sources import GRAMMAR, rewrite_source, source_teacher
-
-PACKAGES = ("rss-gym", "torch", "mujoco", "gymnasium", "gymnasium-robotics", "numpy", "stable-baselines3", "ray")
-
-
-def versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for p in PACKAGES:
-        with contextlib.suppress(metadata.PackageNotFoundError):
-            out[p] = metadata.version(p)
-    return out
+from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, load_policy, save_policy, train_bc
+from rss_gym.tasks import suite as get_suite
 
 
-def _atomic_text(path: Path, text: str) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
-def prepare_run(run_dir: Path, config: dict[str, Any], resume: bool) -> dict[str, Any]:
+def prepare_run(run_dir: Path, config: BenchmarkConfig, resume: bool) -> dict:
     """Create ``run_dir`` with its config and metadata, or check that a resumed run has the same config."""
     saved = run_dir / "config.yaml"
+    plain = config.to_dict()
     if saved.exists():
         if not resume:
             raise FileExistsError(
                 f"{run_dir} holds a run already; pass --resume to finish it, or choose another --name"
             )
         old = yaml.safe_load(saved.read_text())
-        if old != config:
-            diff = sorted(k for k in set(old) | set(config) if old.get(k) != config.get(k))
+        if old != plain:
+            diff = sorted(k for k in set(old) | set(plain) if old.get(k) != plain.get(k))
             raise ValueError(f"{run_dir} was started with another config (differs in {diff}); resume it with that one")
         return json.loads((run_dir / "run.json").read_text())
     run_dir.mkdir(parents=True, exist_ok=True)
-    ex = config["experiments"]
+    ex = config.experiments
     meta = {
         "name": run_dir.name,
-        "preset": config["preset"],
-        "seed": config["seed"],
-        "gamma": config["eval"]["gamma"],
-        "columns": {k: list((ex.get(k) or {}).get("perturbations", [])) for k in ("destructive", "obfuscated")},
-        "perturbations": {k: v for k, v in PERTURBATION_LABELS.items()},
-        "config": config,
+        "preset": config.preset,
+        "seed": config.seed,
+        "gamma": config.eval.gamma,
+        "columns": {k: list(e.perturbations) if (e := getattr(ex, k)) else [] for k in ("destructive", "obfuscated")},
+        "perturbations": dict(PERTURBATION_LABELS),
+        "config": plain,
         "versions": versions(),
         "command": sys.argv,
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
-    _atomic_text(run_dir / "run.json", json.dumps(meta, indent=2) + "\n")
-    _atomic_text(saved, yaml.safe_dump(config, sort_keys=False))  # written last: it marks the run as started
+    atomic_json(run_dir / "run.json", meta)
+    atomic_text(saved, yaml.safe_dump(plain, sort_keys=False))  # written last: it marks the run as started
     return meta
 
 
-def demos_for(suite: str, config: dict[str, Any], run_dir: Path, workers: int | None, progress: bool) -> Path:
+def demos_for(suite: str, config: BenchmarkConfig, run_dir: Path, workers: int | None, progress: bool) -> Path:
     """The suite's demonstrations: reused from the cache (or the run) when present, else collected."""
-    from rss_gym.demos import collect_demos
-
-    d = config["demos"]
-    n, noise, seed = int(d["episodes_per_task"]), float(d["noise"]), int(config["seed"])
-    folder = Path(d["cache"]) if d.get("cache") else run_dir / "demos"
+    d = config.demos
+    n, noise, seed = d.episodes_per_task, d.noise, config.seed
+    folder = Path(d.cache) if d.cache else run_dir / "demos"
     path = folder / f"{suite}_{n}demos_noise{noise:g}_seed{seed}.hdf5"
     if not path.exists():
         folder.mkdir(parents=True, exist_ok=True)
@@ -91,24 +82,18 @@ def demos_for(suite: str, config: dict[str, Any], run_dir: Path, workers: int | 
     return path
 
 
-def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: dict[str, Any], progress: bool) -> Path:
+def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: BenchmarkConfig, progress: bool) -> Path:
     """Train (or adapt) one policy of the plan on ``demos`` into ``policy_dir/<suite>/<name>``; skipped if it exists."""
-    import torch
-
-    from rss_gym.demos.dataset import DemoDataset
-    from rss_gym.envs.tabletop.env import state_slots
-    from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, load_policy, save_policy, train_bc
-
     out = policy_dir / job.suite / job.name
     if (out / "config.json").exists() and (out / "model.safetensors").exists():
         return out
-    t = config["train"]
+    t, p = config.train, config.policy
     mcsi = job.training == "mcsi"
     horizon = 8 if job.head == "flow" else 1
     data = DemoDataset(demos, split=job.split, action_horizon=horizon, max_per_task=job.max_per_task)
     # Seeded here, before the weights are drawn: a resumed run that trains only some policies
     # must initialise each exactly as an uninterrupted run does.
-    torch.manual_seed(int(config["seed"]))
+    torch.manual_seed(config.seed)
     if job.init_from:
         policy = load_policy(policy_dir / job.suite / job.init_from).train()
     else:
@@ -118,25 +103,25 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: di
                 head=job.head,
                 state_dim=state_dim,
                 horizon=horizon,
-                text_encoder=config["policy"]["text_encoder"],
-                hidden=int(config["policy"]["hidden"]),
-                null_instruction=config["policy"]["null_instruction"],
-                slots=state_slots() if config["policy"]["pointer"] else None,  # the same in every suite
+                text_encoder=p.text_encoder,
+                hidden=p.hidden,
+                null_instruction=p.null_instruction,
+                slots=state_slots() if p.pointer else None,  # the same in every suite
             )
         )
     cfg = TrainConfig(
         steps=job.steps,
-        batch_size=int(t["mcsi_batch_size"] if mcsi else t["batch_size"]),
-        mcsi_k=int(t["mcsi_k"]) if mcsi else 0,
-        mcsi_draws=int(t["mcsi_draws"]) if mcsi else 0,
-        lr=float(t["lr"]),
-        cond_dropout=float(t["cond_dropout"]),
+        batch_size=t.mcsi_batch_size if mcsi else t.batch_size,
+        mcsi_k=t.mcsi_k if mcsi else 0,
+        mcsi_draws=t.mcsi_draws if mcsi else 0,
+        lr=t.lr,
+        cond_dropout=t.cond_dropout,
         warmup=min(200, max(1, job.steps // 10)),
-        seed=int(config["seed"]),
+        seed=config.seed,
     )
     teacher = None
     if mcsi and job.teacher != GRAMMAR:
-        teacher = source_teacher(rewrite_source(job.teacher, (config.get("rewrites") or {}).get(job.teacher)))
+        teacher = source_teacher(rewrite_source(job.teacher, config.rewrites.get(job.teacher)))
     start = time.perf_counter()
     policy, history = train_bc(policy, data, cfg, teacher=teacher, progress=progress)
     meta = {
@@ -151,7 +136,7 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: di
 
 
 def run_benchmark(
-    config: dict[str, Any],
+    config: BenchmarkConfig,
     run_dir: str | Path,
     resume: bool = False,
     backend: str = "local",
@@ -160,11 +145,9 @@ def run_benchmark(
     log=print,
 ) -> Path:
     """Run the whole benchmark into ``run_dir``; returns the report's path."""
-    from rss_gym.benchmark.report import write_report
-
     run_dir = Path(run_dir).resolve()
     prepare_run(run_dir, config, resume)
-    workers = config.get("workers")
+    workers = config.workers
     timings = {}
     t0 = time.perf_counter()
     jobs = policy_jobs(config)
@@ -190,21 +173,19 @@ def run_benchmark(
     t0 = time.perf_counter()
     videos = write_videos(config, run_dir, policy_dir)
     timings["videos"] = time.perf_counter() - t0
-    _atomic_text(run_dir / "timings.json", json.dumps({**timings, "videos_written": videos}, indent=2) + "\n")
+    atomic_json(run_dir / "timings.json", {**timings, "videos_written": videos})
     return write_report(run_dir)
 
 
-def video_episodes(config: dict[str, Any], rows: list[dict]) -> list[tuple[int, int, str]]:
+def video_episodes(config: BenchmarkConfig, rows: list[EpisodeRow]) -> list[tuple[int, int, str]]:
     """(task, initial state, label) of the episodes to film: first those where +RAS changed the
     base policy's outcome (the configured perturbation first), then spread over the tasks."""
-    from rss_gym.tasks import suite as get_suite
-
-    v, gamma = config["videos"], float(config["eval"]["gamma"])
-    s = get_suite(v["suite"])
+    v, gamma = config.videos, config.eval.gamma
+    s = get_suite(v.suite)
     outcome = {
-        (r["task"], r["init_state"], r["perturbation"], r["gamma"]): r["success"]
+        (r.task, r.init_state, r.perturbation, r.gamma): r.success
         for r in rows
-        if r["suite"] == s.name and r["policy"] == "base" and r["flow_steps"] is None
+        if r.suite == s.name and r.policy == "base" and r.flow_steps is None
     }
     flips = sorted(
         {
@@ -212,27 +193,20 @@ def video_episodes(config: dict[str, Any], rows: list[dict]) -> list[tuple[int, 
             for (t, k, label, g) in outcome
             if g == 1.0 and outcome.get((t, k, label, gamma)) not in (None, outcome[(t, k, label, g)])
         },
-        key=lambda e: (e[2] != v["perturbation"], e[2], e[0], e[1]),
+        key=lambda e: (e[2] != v.perturbation, e[2], e[0], e[1]),
     )
-    count = int(v["count"])
-    spread = [((i * len(s.tasks)) // count, 0, v["perturbation"]) for i in range(count)]
-    chosen = flips[:count]
-    chosen += [e for e in spread if e not in chosen][: count - len(chosen)]
+    spread = [((i * len(s.tasks)) // v.count, 0, v.perturbation) for i in range(v.count)]
+    chosen = flips[: v.count]
+    chosen += [e for e in spread if e not in chosen][: v.count - len(chosen)]
     return chosen
 
 
-def write_videos(config: dict[str, Any], run_dir: Path, policy_dir: Path) -> list[dict]:
+def write_videos(config: BenchmarkConfig, run_dir: Path, policy_dir: Path) -> list[dict]:
     """The configured side-by-side rollouts (base vs steered), skipped when already written."""
-    from rss_gym.benchmark.config import perturbation_spec
-    from rss_gym.benchmark.policy_source import load_actor
-    from rss_gym.benchmark.videos import side_by_side
-    from rss_gym.evaluation.rollouts import EpisodeSpec, episode_seed
-    from rss_gym.tasks import suite as get_suite
-
-    v = config["videos"]
-    if not v or not int(v["count"]):
+    v = config.videos
+    if not v or not v.count:
         return []
-    s = get_suite(v["suite"])
+    s = get_suite(v.suite)
     jobs = {(j.suite, j.name): j for j in policy_jobs(config)}
     if not any(name == "base" for _, name in jobs):
         return []
@@ -240,18 +214,17 @@ def write_videos(config: dict[str, Any], run_dir: Path, policy_dir: Path) -> lis
     if not source.exists():
         return []
     actor = load_actor(str(source))
-    gamma = float(config["eval"]["gamma"])
+    gamma = config.eval.gamma
     out = []
     for task, k, label in video_episodes(config, read_rows(run_dir / "results.jsonl")):
-        spec_str = perturbation_spec(label)
         path = run_dir / "videos" / f"{s.name}_task{task}_init{k}_{label}.mp4"
-        spec = EpisodeSpec(s.name, task, k, spec_str, episode_seed(s.name, task, k, spec_str, int(config["seed"])))
         if path.exists():
             out.append({"path": str(path)})
             continue
         tmp = path.with_suffix(".partial.mp4")
+        spec = episode(s.name, task, k, perturbation_spec(label), config.seed)
         result = side_by_side(
-            tmp, ("base", actor.act_fn(1.0)), (f"+RAS gamma {gamma:g}", actor.act_fn(gamma)), spec, int(v["size"])
+            tmp, ("base", actor.act_fn(1.0)), (f"+RAS gamma {gamma:g}", actor.act_fn(gamma)), spec, v.size
         )
         os.replace(tmp, path)
         out.append({**result, "path": str(path)})

@@ -8,9 +8,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
-from rss_gym.benchmark.config import METHODS
-from rss_gym.benchmark.report import (
-    TRAININGS,
+from rss_gym.benchmark.analysis import (
     Tally,
     columns_for,
     experiment_rows,
@@ -23,13 +21,15 @@ from rss_gym.benchmark.report import (
     tally,
     training_title,
 )
+from rss_gym.evaluation.labels import METHODS, TRAININGS
+from rss_gym.evaluation.results import EpisodeRow
 
 FIGSIZE = (8, 4)
 DPI = 100
 
 
 def plot_all(
-    rows: Sequence[dict], meta: dict, out_dir: str | Path, histories: dict[str, list[dict]] | None = None
+    rows: Sequence[EpisodeRow], meta: dict, out_dir: str | Path, histories: dict[str, list[dict]] | None = None
 ) -> list[Path]:
     """Draw every plot the rows (and the policies' training ``histories``) have data for into
     ``out_dir``; returns the paths written."""
@@ -68,7 +68,7 @@ def _training_curves(histories: dict[str, list[dict]], out_dir: Path) -> list[Pa
         return []
     figure, ax = _figure()
     for name, history in trained.items():
-        ax.plot([r["step"] for r in history], [r["loss"] for r in history], label=name)
+        ax.plot([h["step"] for h in history], [h["loss"] for h in history], label=name)
     ax.set_xlabel("optimizer step")
     ax.set_ylabel("loss (MCSI: over the drawn points)")
     ax.set_title("Training loss")
@@ -101,12 +101,12 @@ def _success_axis(ax, title: str) -> None:
     ax.legend(fontsize="small", ncols=2)
 
 
-def _perturbation_bars(rows: list[dict], meta: dict, experiment: str, out_dir: Path) -> list[Path]:
+def _perturbation_bars(rows: list[EpisodeRow], meta: dict, experiment: str, out_dir: Path) -> list[Path]:
     selected = method_rows(rows, experiment, meta)
     if not selected:
         return []
     columns, column_of = columns_for(experiment, selected, meta)
-    by_method = group_by(selected, lambda r: r["method"])
+    by_method = group_by(selected, lambda r: r.method)
     methods = ordered(by_method, METHODS)
     width = 0.8 / len(methods)
     figure, ax = _figure()
@@ -120,13 +120,15 @@ def _perturbation_bars(rows: list[dict], meta: dict, experiment: str, out_dir: P
     return [_save(figure, out_dir / f"success_by_perturbation_{experiment}.png")]
 
 
-def _ablation_lines(ax, rows: list[dict], x_of, columns: list[str], label: str = "", per_column: bool = True) -> None:
+def _ablation_lines(
+    ax, rows: list[EpisodeRow], x_of, columns: list[str], label: str = "", per_column: bool = True
+) -> None:
     """Success against ``x_of(row)``: a thin line per perturbation column and the column average in bold."""
     by_x = group_by(rows, x_of)
     xs = numbers(by_x)
     rates = {c: [] for c in columns}
     for x in xs:
-        by_column = group_by(by_x[x], lambda r: r["perturbation"])
+        by_column = group_by(by_x[x], lambda r: r.perturbation)
         for c in columns:
             rates[c].append(tally(by_column.get(c, ())).rate)
     if per_column:
@@ -140,45 +142,45 @@ def _ablation_lines(ax, rows: list[dict], x_of, columns: list[str], label: str =
     ax.set_xticks(xs, [f"{x:g}" for x in xs])
 
 
-def _gamma_curves(rows: list[dict], meta: dict, out_dir: Path) -> list[Path]:
+def _gamma_curves(rows: list[EpisodeRow], meta: dict, out_dir: Path) -> list[Path]:
     every = experiment_rows(rows, "gamma")
-    by_training = group_by(every, lambda r: r["training"])
+    by_training = group_by(every, lambda r: r.training)
     columns = perturbation_columns(every, meta, "destructive")
     paths = []
     for training in ordered(by_training, TRAININGS):
         figure, ax = _figure()
-        _ablation_lines(ax, by_training[training], lambda r: float(r["gamma"]), columns)
+        _ablation_lines(ax, by_training[training], lambda r: float(r.gamma), columns)
         ax.set_xlabel("steering coefficient γ")
         _success_axis(ax, f"{training_title(training)}: success vs γ")
         paths.append(_save(figure, out_dir / f"gamma_ablation_{training}.png"))
     return paths
 
 
-def _flow_steps_curve(rows: list[dict], meta: dict, out_dir: Path) -> list[Path]:
-    every = [r for r in experiment_rows(rows, "flow_steps") if r.get("flow_steps") is not None]
+def _flow_steps_curve(rows: list[EpisodeRow], meta: dict, out_dir: Path) -> list[Path]:
+    every = [r for r in experiment_rows(rows, "flow_steps") if r.flow_steps is not None]
     if not every:
         return []
     columns = perturbation_columns(every, meta, "destructive")
-    groups = group_by(every, lambda r: (r["method"], float(r["gamma"])))
+    groups = group_by(every, lambda r: (r.method, float(r.gamma)))
     figure, ax = _figure()
     for method, gamma in sorted(groups):
         # With several (method, γ) groups only their averages are drawn, to keep the plot readable.
         label = f"{method}, γ = {format_gamma(gamma)}: "
-        _ablation_lines(ax, groups[method, gamma], lambda r: r["flow_steps"], columns, label, len(groups) == 1)
+        _ablation_lines(ax, groups[method, gamma], lambda r: r.flow_steps, columns, label, len(groups) == 1)
     ax.set_xlabel("denoising steps")
     _success_axis(ax, "success vs denoising steps")
     return [_save(figure, out_dir / "flow_steps_ablation.png")]
 
 
-def _ood_curve(rows: list[dict], meta: dict, out_dir: Path) -> list[Path]:
-    selected = [r for r in method_rows(rows, "ood", meta) if r.get("adapt_steps")]
+def _ood_curve(rows: list[EpisodeRow], meta: dict, out_dir: Path) -> list[Path]:
+    selected = [r for r in method_rows(rows, "ood", meta) if r.adapt_steps]
     if not selected:
         return []
-    steps = numbers(r["adapt_steps"] for r in selected)
-    by_method = group_by(selected, lambda r: r["method"])
+    steps = numbers(r.adapt_steps for r in selected)
+    by_method = group_by(selected, lambda r: r.method)
     figure, ax = _figure()
     for method in ordered(by_method, METHODS):
-        by_steps = group_by(by_method[method], lambda r: r["adapt_steps"])
+        by_steps = group_by(by_method[method], lambda r: r.adapt_steps)
         values, errors = _percent([tally(by_steps.get(s, ())) for s in steps])
         ax.errorbar(steps, values, yerr=errors, marker="o", capsize=3, label=method)
     ax.set_xscale("log")

@@ -22,11 +22,11 @@ policy:                    # base and MCSI are each ONE policy trained on all th
 
 train:
   steps: 7000              # optimizer steps per policy
-  batch_size: 1024         # samples per step (plain BC); large batches learn far more per second here
+  batch_size: 1024         # samples per step (BC); large batches learn far more per second here
   lr: 3.0e-3               # peak learning rate (warmup, then cosine decay)
   mcsi_k: 4                # MCSI: neighbourhood size, the instruction and K - 1 paraphrases (grammar teacher, train partition)
   mcsi_draws: 1            # MCSI: points of the neighbourhood drawn per sample and step (0: all K, the exact mean)
-  mcsi_batch_size: 1024    # MCSI: samples per step (x draws rows: here as many samples and rows as plain BC)
+  mcsi_batch_size: 1024    # MCSI: samples per step (x draws rows: here as many samples and rows as BC)
   cond_dropout: 0.1        # instruction replaced by the null one, so the policy learns the null branch
 
 eval:
@@ -60,7 +60,7 @@ experiments:
   gamma:                   # steering-coefficient ablation, under the destructive perturbations
     suite: goal
     gammas: [1.0, 1.25, 1.5, 2.0, 3.0]
-    trainings: [plain, mcsi]
+    trainings: [base, mcsi]
     episodes_per_task: 1
   flow_steps: null         # the flow head's denoising-steps ablation: in full.yaml (one more policy)
 

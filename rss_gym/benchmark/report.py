@@ -10,25 +10,39 @@ from __future__ import annotations
 import datetime
 import json
 import math
-from collections import Counter, defaultdict
-from collections.abc import Callable, Hashable, Iterable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
-from rss_gym.benchmark.config import METHODS, REWRITE_VARIANTS
-from rss_gym.benchmark.results import read_rows
-from rss_gym.benchmark.stats import newcombe_diff, wilson
+from rss_gym.benchmark.analysis import (
+    HELPED,
+    HURT,
+    UNCLEAR,
+    Tally,
+    columns_for,
+    compare,
+    experiment_rows,
+    format_gamma,
+    group_by,
+    main_gamma,
+    method_rows,
+    numbers,
+    ordered,
+    perturbation_columns,
+    same_gamma,
+    tally,
+    training_title,
+)
+from rss_gym.benchmark.plots import plot_all
+from rss_gym.evaluation.labels import METHODS, REWRITE_VARIANTS, TRAININGS
+from rss_gym.evaluation.results import EpisodeRow, read_rows
+from rss_gym.language.registry import PERTURBATIONS, parse_spec
 
-STEERED = frozenset({"+RAS", "+RAS & MCSI"})
 SUITES = ("spatial", "object", "goal", "long")
-TRAININGS = ("plain", "mcsi")
-TRAINING_TITLES = {"plain": "base + RAS", "mcsi": "MCSI + RAS"}
 MAIN_EXPERIMENTS = {  # experiment: (table, subject)
     "destructive": ("Table 1", "destructive perturbations"),
     "obfuscated": ("Table 2", "obfuscated instructions"),
     "ood": ("Table 4", "out-of-distribution instructions, few-step adaptation"),
 }
-HELPED, HURT, UNCLEAR = "helped", "hurt", "no clear difference at this sample size"
 ERRORS_LISTED = 5
 
 READING_NOTE = (
@@ -39,148 +53,6 @@ READING_NOTE = (
     "Intervals are 95% Wilson score intervals for rates and 95% Newcombe hybrid score intervals for differences; "
     "cells of the quick preset hold few episodes, so their intervals are wide."
 )
-
-
-@dataclass(frozen=True)
-class Tally:
-    """Successes out of ``n`` episodes."""
-
-    successes: int = 0
-    n: int = 0
-
-    @property
-    def rate(self) -> float | None:
-        return self.successes / self.n if self.n else None
-
-    @property
-    def interval(self) -> tuple[float, float]:
-        return wilson(self.successes, self.n)
-
-
-def succeeded(row: dict) -> bool:
-    """Whether an episode counts as a success: it succeeded and did not end in an error."""
-    return bool(row.get("success")) and row.get("error") is None
-
-
-def tally(rows: Iterable[dict]) -> Tally:
-    rows = list(rows)
-    return Tally(sum(succeeded(r) for r in rows), len(rows))
-
-
-@dataclass(frozen=True)
-class Comparison:
-    """A treated group against a control group over the cells both have episodes in."""
-
-    treated: Tally
-    control: Tally
-
-    @property
-    def difference(self) -> float:
-        return self.treated.rate - self.control.rate
-
-    @property
-    def interval(self) -> tuple[float, float]:
-        return newcombe_diff(self.treated.successes, self.treated.n, self.control.successes, self.control.n)
-
-    @property
-    def verdict(self) -> str:
-        low, high = self.interval
-        return HELPED if low > 0 else HURT if high < 0 else UNCLEAR
-
-
-def cell_key(row: dict) -> tuple:
-    """The conditions an episode is run under, apart from the method: matched episodes share it."""
-    keys = ("suite", "task", "init_state", "perturbation", "adapt_steps", "flow_steps")
-    return tuple(row.get(k) for k in keys)
-
-
-def compare(treated: Sequence[dict], control: Sequence[dict]) -> Comparison:
-    """Pooled success of ``treated`` against ``control``, both restricted to the cells they share."""
-    common = {cell_key(r) for r in treated} & {cell_key(r) for r in control}
-    return Comparison(
-        tally(r for r in treated if cell_key(r) in common), tally(r for r in control if cell_key(r) in common)
-    )
-
-
-# Selecting and ordering rows
-
-
-def group_by(rows: Iterable[dict], key: Callable[[dict], Hashable]) -> dict[Hashable, list[dict]]:
-    groups = defaultdict(list)
-    for row in rows:
-        groups[key(row)].append(row)
-    return dict(groups)
-
-
-def ordered(values: Iterable[str], canonical: Sequence[str] = ()) -> list[str]:
-    """The distinct ``values``: those of ``canonical`` in its order, then the others sorted."""
-    present = set(values)
-    return [v for v in canonical if v in present] + sorted(v for v in present if v not in canonical)
-
-
-def numbers(values: Iterable[float | int | None]) -> list:
-    """The distinct numbers of ``values``, sorted, ``None`` last."""
-    return sorted(set(values), key=lambda v: (v is None, 0 if v is None else v))
-
-
-def same_gamma(a: float | None, b: float | None) -> bool:
-    return a is not None and b is not None and math.isclose(a, b, abs_tol=1e-9)
-
-
-def experiment_rows(rows: Iterable[dict], experiment: str) -> list[dict]:
-    return [r for r in rows if experiment in (r.get("experiments") or ())]
-
-
-def main_gamma(rows: Iterable[dict], meta: dict) -> float | None:
-    """The γ of the steered methods in the main tables: ``meta["gamma"]``, else the commonest steered γ."""
-    if meta.get("gamma") is not None:
-        return float(meta["gamma"])
-    counts = Counter(float(r["gamma"]) for r in rows if r.get("method") in STEERED)
-    return min(counts, key=lambda g: (-counts[g], g)) if counts else None
-
-
-def method_rows(rows: Iterable[dict], experiment: str, meta: dict) -> list[dict]:
-    """The episodes of a main-table experiment: steered methods at the main γ, the others unsteered."""
-    rows = experiment_rows(rows, experiment)
-    gamma = main_gamma(rows, meta)
-
-    def wanted(row: dict) -> bool:
-        if row.get("method") in STEERED:
-            return same_gamma(row.get("gamma"), gamma)
-        return row.get("method") not in METHODS or same_gamma(row.get("gamma"), 1.0)
-
-    return [r for r in rows if wanted(r)]
-
-
-def perturbation_columns(rows: Iterable[dict], meta: dict, listing: str) -> list[str]:
-    """The perturbation labels of ``rows``, in the order ``meta["columns"][listing]`` gives, others after."""
-    present = list(dict.fromkeys(r["perturbation"] for r in rows))
-    listed = (meta.get("columns") or {}).get(listing) or []
-    return [c for c in listed if c in present] + [c for c in present if c not in listed]
-
-
-def adapt_label(steps: int | None) -> str:
-    return "no adaptation" if steps is None else f"{steps}-steps"
-
-
-def columns_for(experiment: str, rows: Sequence[dict], meta: dict) -> tuple[list[str], Callable[[dict], str]]:
-    """The table columns of an experiment and the function giving the column of an episode."""
-    if experiment == "ood":
-        columns = [adapt_label(s) for s in numbers(r.get("adapt_steps") for r in rows)]
-        return columns, lambda r: adapt_label(r.get("adapt_steps"))
-    listing = "obfuscated" if experiment == "obfuscated" else "destructive"
-    return perturbation_columns(rows, meta, listing), lambda r: r["perturbation"]
-
-
-def format_gamma(gamma: float | None) -> str:
-    if gamma is None:
-        return "unknown"
-    text = f"{gamma:g}"
-    return text if any(ch in text for ch in ".e") else text + ".0"
-
-
-def training_title(training: str) -> str:
-    return TRAINING_TITLES.get(training, f"{training} + RAS")
 
 
 # Tables
@@ -195,7 +67,9 @@ def _percent(t: Tally) -> str:
     return f"{100 * t.rate:.1f}% ({t.successes}/{t.n})"
 
 
-def _row_values(rows: list[dict], columns: list[str], column_of: Callable[[dict], str]) -> tuple[list[tuple], bool]:
+def _row_values(
+    rows: list[EpisodeRow], columns: list[str], column_of: Callable[[EpisodeRow], str]
+) -> tuple[list[tuple], bool]:
     """(value, tally) for each column and then the Average (``None`` for an empty cell), and whether every
     column has episodes: an Average over fewer columns is not compared with the others."""
     by_column = group_by(rows, column_of)
@@ -221,9 +95,9 @@ def _format_cell(value: float | None, t: Tally, bold: bool, change: float | None
 
 def success_table(
     label: str,
-    groups: dict[str, list[dict]],
+    groups: dict[str, list[EpisodeRow]],
     columns: list[str],
-    column_of: Callable[[dict], str],
+    column_of: Callable[[EpisodeRow], str],
     baseline: str | None = None,
 ) -> list[str]:
     """Markdown lines of a table with one line per group and one column per label, then Average.
@@ -253,7 +127,7 @@ def success_table(
         lines.append("| " + " | ".join([name, *cells]) + " |")
     sizes = sorted({t.n for row in values.values() for _, t in row[:-1] if t.n}) or [0]
     notes = [f"Episodes per cell: {sizes[0] if len(sizes) == 1 else f'{sizes[0]} to {sizes[-1]}'}."]
-    errors = sum(r.get("error") is not None for rows in groups.values() for r in rows)
+    errors = sum(r.error is not None for rows in groups.values() for r in rows)
     if errors:
         notes.append(f"Episodes that ended in an error, counted as failures: {errors}.")
     if not all(complete.values()):
@@ -261,8 +135,8 @@ def success_table(
     return [*lines, "", " ".join(notes), ""]
 
 
-def _methods_table(rows: list[dict], columns: list[str], column_of: Callable[[dict], str]) -> list[str]:
-    by_method = group_by(rows, lambda r: r["method"])
+def _methods_table(rows: list[EpisodeRow], columns: list[str], column_of: Callable[[EpisodeRow], str]) -> list[str]:
+    by_method = group_by(rows, lambda r: r.method)
     groups = {m: by_method[m] for m in ordered(by_method, METHODS)}
     return success_table("Method", groups, columns, column_of, baseline="base")
 
@@ -275,7 +149,7 @@ def _none_at_main_gamma(experiment: str) -> list[str]:
     return [f"No episodes of experiment `{experiment}` at the main γ or unsteered.", ""]
 
 
-def _main_section(rows: list[dict], meta: dict, experiment: str) -> list[str]:
+def _main_section(rows: list[EpisodeRow], meta: dict, experiment: str) -> list[str]:
     title = "{}: {}".format(*MAIN_EXPERIMENTS[experiment])
     lines = [f"## {title}", ""]
     every = experiment_rows(rows, experiment)
@@ -289,11 +163,11 @@ def _main_section(rows: list[dict], meta: dict, experiment: str) -> list[str]:
     lines += _methods_table(selected, columns, column_of)
     if len(every) > len(selected):
         lines += [f"{len(every) - len(selected)} episodes of this experiment at other γ values are not shown.", ""]
-    suites = ordered((r["suite"] for r in selected), SUITES)
+    suites = ordered((r.suite for r in selected), SUITES)
     if len(suites) > 1:
         for suite in suites:
             lines += [f"### {title}: suite `{suite}`", ""]
-            lines += _methods_table([r for r in selected if r["suite"] == suite], columns, column_of)
+            lines += _methods_table([r for r in selected if r.suite == suite], columns, column_of)
     return lines
 
 
@@ -301,53 +175,53 @@ def _gamma_label(gamma: float) -> str:
     return f"{format_gamma(gamma)} (no steering)" if same_gamma(gamma, 1.0) else format_gamma(gamma)
 
 
-def _gamma_section(rows: list[dict], meta: dict) -> list[str]:
+def _gamma_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
     lines = ["## Steering-coefficient ablation", ""]
     every = experiment_rows(rows, "gamma")
     if not every:
         return lines + _not_run("gamma")
     columns = perturbation_columns(every, meta, "destructive")
-    by_training = group_by(every, lambda r: r["training"])
+    by_training = group_by(every, lambda r: r.training)
     for training in ordered(by_training, TRAININGS):
-        by_gamma = group_by(by_training[training], lambda r: float(r["gamma"]))
+        by_gamma = group_by(by_training[training], lambda r: float(r.gamma))
         groups = {_gamma_label(g): by_gamma[g] for g in numbers(by_gamma)}
         lines += [f"### {training_title(training)}", ""]
-        lines += success_table("γ", groups, columns, lambda r: r["perturbation"])
+        lines += success_table("γ", groups, columns, lambda r: r.perturbation)
     return lines
 
 
 REWRITE_COLUMNS = tuple(REWRITE_VARIANTS)  # R0-R4, Multi
 
 
-def source_of(row: dict) -> str:
+def source_of(row: EpisodeRow) -> str:
     """The rewrite source of an episode: ``grammar`` unless its perturbation is ``rewrite:source=...``."""
-    if str(row.get("perturbation_spec", "")).startswith("rewrite"):
-        return str((row.get("perturbation_params") or {}).get("source", "grammar"))
+    if row.perturbation_spec.startswith("rewrite"):
+        return str(row.perturbation_params.get("source", "grammar"))
     return "grammar"
 
 
-def _teacher_sources(rows: list[dict], meta: dict) -> list[str]:
+def _teacher_sources(rows: list[EpisodeRow], meta: dict) -> list[str]:
     configured = (((meta.get("config") or {}).get("experiments") or {}).get("teacher") or {}).get("sources") or []
     present = list(dict.fromkeys(source_of(r) for r in rows))
     return [s for s in configured if s in present] + [s for s in present if s not in configured]
 
 
-def _drift(rows: list[dict], sources: list[str]) -> dict[str, tuple[Tally, ...]]:
+def _drift(rows: list[EpisodeRow], sources: list[str]) -> dict[str, tuple[Tally, ...]]:
     """Per method, the pooled tally under each source."""
-    by_method = group_by(rows, lambda r: r["method"])
+    by_method = group_by(rows, lambda r: r.method)
     return {
         m: tuple(tally(r for r in by_method[m] if source_of(r) == s) for s in sources)
         for m in ordered(by_method, METHODS)
     }
 
 
-def _teacher_section(rows: list[dict], meta: dict) -> list[str]:
+def _teacher_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
     lines = ["## Table 5: rewrites from different sources (teacher drift)", ""]
     selected = method_rows(rows, "teacher", meta)
     if not selected:
         return lines + (_none_at_main_gamma("teacher") if experiment_rows(rows, "teacher") else _not_run("teacher"))
     sources = _teacher_sources(selected, meta)
-    columns = ordered((r["perturbation"] for r in selected), REWRITE_COLUMNS)
+    columns = ordered((r.perturbation for r in selected), REWRITE_COLUMNS)
     lines += [
         f"The same policies under {', '.join(columns)} written by each source; steered methods at "
         f"γ = {format_gamma(main_gamma(selected, meta))}. Drift is the relative change of a method's average "
@@ -356,7 +230,7 @@ def _teacher_section(rows: list[dict], meta: dict) -> list[str]:
     ]
     for source in sources:
         lines += [f"### Source `{source}`", ""]
-        lines += _methods_table([r for r in selected if source_of(r) == source], columns, lambda r: r["perturbation"])
+        lines += _methods_table([r for r in selected if source_of(r) == source], columns, lambda r: r.perturbation)
     header = ["Method", *(f"`{s}` average" for s in sources), *(f"Drift `{s}`" for s in sources[1:])]
     lines += ["### Drift", "", "| " + " | ".join(header) + " |", "|---" + "|---:" * (len(header) - 1) + "|"]
     for method, tallies in _drift(selected, sources).items():
@@ -373,7 +247,7 @@ def _teacher_section(rows: list[dict], meta: dict) -> list[str]:
     ]
 
 
-def _teacher_findings(rows: list[dict], meta: dict) -> list[str]:
+def _teacher_findings(rows: list[EpisodeRow], meta: dict) -> list[str]:
     """Whether each method's drift differs from base's: the change of its pooled success from the
     first source to another, minus base's change (95% normal-approximation interval)."""
     selected = method_rows(rows, "teacher", meta)
@@ -404,43 +278,43 @@ def _teacher_findings(rows: list[dict], meta: dict) -> list[str]:
     return [*(lines or ["- No method besides base to compare."]), ""]
 
 
-def _mcsi_teachers_section(rows: list[dict], meta: dict) -> list[str]:
+def _mcsi_teachers_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
     lines = ["## Table 6: MCSI trained with different teachers", ""]
     every = experiment_rows(rows, "mcsi_teachers")
     if not every:
         return lines + _not_run("mcsi_teachers")
-    columns = ordered((r["perturbation"] for r in every), REWRITE_COLUMNS)
+    columns = ordered((r.perturbation for r in every), REWRITE_COLUMNS)
     lines += ["One MCSI policy per teacher (the neighbourhoods' paraphrases), unsteered, on the same cells.", ""]
     for source in _teacher_sources(every, {}):
-        by_teacher = group_by((r for r in every if source_of(r) == source), lambda r: r["policy"].removeprefix("mcsi-"))
+        by_teacher = group_by((r for r in every if source_of(r) == source), lambda r: r.policy.removeprefix("mcsi-"))
         groups = {t: by_teacher[t] for t in ordered(by_teacher)}
         lines += [f"### Rewrites from `{source}`", ""]
-        lines += success_table("MCSI teacher", groups, columns, lambda r: r["perturbation"])
-        averages = [_row_values(g, columns, lambda r: r["perturbation"])[0][-1][0] for g in groups.values()]
+        lines += success_table("MCSI teacher", groups, columns, lambda r: r.perturbation)
+        averages = [_row_values(g, columns, lambda r: r.perturbation)[0][-1][0] for g in groups.values()]
         averages = [a for a in averages if a is not None]
         if len(averages) > 1:
             lines += [f"Spread of the teachers' averages: {100 * (max(averages) - min(averages)):.1f} pp.", ""]
     return lines
 
 
-def _flow_groups(rows: list[dict]) -> dict[tuple[str, float], list[dict]]:
+def _flow_groups(rows: list[EpisodeRow]) -> dict[tuple[str, float], list[EpisodeRow]]:
     """The episodes of each (method, γ), methods in the paper's order."""
-    groups = group_by(rows, lambda r: (r["method"], float(r["gamma"])))
+    groups = group_by(rows, lambda r: (r.method, float(r.gamma)))
     rank = {m: i for i, m in enumerate(ordered((m for m, _ in groups), METHODS))}
     return {k: groups[k] for k in sorted(groups, key=lambda k: (rank[k[0]], k[1]))}
 
 
-def _flow_section(rows: list[dict], meta: dict) -> list[str]:
+def _flow_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
     lines = ["## Denoising-steps ablation", ""]
     every = experiment_rows(rows, "flow_steps")
     if not every:
         return lines + _not_run("flow_steps")
     columns = perturbation_columns(every, meta, "destructive")
     for (method, gamma), group in _flow_groups(every).items():
-        by_steps = group_by(group, lambda r: r.get("flow_steps"))
+        by_steps = group_by(group, lambda r: r.flow_steps)
         table = {str(s) if s is not None else "default": by_steps[s] for s in numbers(by_steps)}
         lines += [f"Method `{method}` at γ = {format_gamma(gamma)} (from the episodes).", ""]
-        lines += success_table("Denoising steps", table, columns, lambda r: r["perturbation"])
+        lines += success_table("Denoising steps", table, columns, lambda r: r.perturbation)
     return lines
 
 
@@ -449,11 +323,11 @@ def _flow_section(rows: list[dict], meta: dict) -> list[str]:
 
 def _finding(
     label: str,
-    treated: list[dict],
+    treated: list[EpisodeRow],
     control_label: str,
-    control: list[dict],
+    control: list[EpisodeRow],
     columns: list[str],
-    column_of: Callable[[dict], str],
+    column_of: Callable[[EpisodeRow], str],
 ) -> list[str]:
     """Plain statements comparing ``treated`` with ``control`` pooled over shared cells, then per column."""
     if not control:
@@ -481,8 +355,8 @@ def _finding(
     return lines
 
 
-def _method_findings(rows: list[dict], columns: list[str], column_of: Callable[[dict], str]) -> list[str]:
-    by_method = group_by(rows, lambda r: r["method"])
+def _method_findings(rows: list[EpisodeRow], columns: list[str], column_of: Callable[[EpisodeRow], str]) -> list[str]:
+    by_method = group_by(rows, lambda r: r.method)
     lines = []
     widths = []
     for method in ordered(by_method, METHODS):
@@ -499,17 +373,17 @@ def _method_findings(rows: list[dict], columns: list[str], column_of: Callable[[
     return lines or ["- Only `base` episodes; nothing to compare."]
 
 
-def _perturbation_findings(rows: list[dict], columns: list[str], column_of: Callable[[dict], str]) -> list[str]:
+def _perturbation_findings(
+    rows: list[EpisodeRow], columns: list[str], column_of: Callable[[EpisodeRow], str]
+) -> list[str]:
     """Per column: what the perturbation does to the instruction, and every method against base there."""
-    from rss_gym.language.registry import PERTURBATIONS, parse_spec
-
     lines = ["By perturbation (each method against base in that column):", ""]
     by_column = group_by(rows, column_of)
     for column in columns:
         cell = by_column.get(column, [])
         if not cell:
             continue
-        spec = str(cell[0].get("perturbation_spec") or column)
+        spec = cell[0].perturbation_spec
         try:
             names = [name for name, _ in parse_spec(spec)]
         except ValueError:  # rows from elsewhere may name a perturbation this install does not have
@@ -520,7 +394,7 @@ def _perturbation_findings(rows: list[dict], columns: list[str], column_of: Call
             meaning = "keeps the task's meaning" if keeps else "removes or changes what the task is"
         else:
             what, meaning = f"spec {spec!r}", "not in this install's registry"
-        by_method = group_by(cell, lambda r: r["method"])
+        by_method = group_by(cell, lambda r: r.method)
         base = by_method.get("base", [])
         parts = [f"base {_percent(tally(base))}"] if base else []
         for method in ordered(by_method, METHODS):
@@ -535,7 +409,7 @@ def _perturbation_findings(rows: list[dict], columns: list[str], column_of: Call
     return [*lines, ""]
 
 
-def _findings_section(rows: list[dict], meta: dict) -> list[str]:
+def _findings_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
     lines = ["## Findings", ""]
     for experiment, (table, _) in MAIN_EXPERIMENTS.items():
         lines += [f"### {table} ({experiment})", ""]
@@ -552,13 +426,13 @@ def _findings_section(rows: list[dict], meta: dict) -> list[str]:
     every = experiment_rows(rows, "gamma")
     if every:
         columns = perturbation_columns(every, meta, "destructive")
-        by_training = group_by(every, lambda r: r["training"])
+        by_training = group_by(every, lambda r: r.training)
         for training in ordered(by_training, TRAININGS):
-            by_gamma = group_by(by_training[training], lambda r: float(r["gamma"]))
+            by_gamma = group_by(by_training[training], lambda r: float(r.gamma))
             control = next((by_gamma[g] for g in by_gamma if same_gamma(g, 1.0)), [])
             for gamma in numbers(g for g in by_gamma if not same_gamma(g, 1.0)):
                 label = f"{training_title(training)}, γ = {format_gamma(gamma)}"
-                lines += _finding(label, by_gamma[gamma], "γ = 1.0", control, columns, lambda r: r["perturbation"])
+                lines += _finding(label, by_gamma[gamma], "γ = 1.0", control, columns, lambda r: r.perturbation)
         lines.append("")
     else:
         lines += _not_run("gamma")
@@ -566,9 +440,7 @@ def _findings_section(rows: list[dict], meta: dict) -> list[str]:
     lines += ["### Denoising-steps ablation (flow_steps)", ""]
     every = experiment_rows(rows, "flow_steps")
     if every:
-        lines += [
-            *_method_findings(every, perturbation_columns(every, meta, "destructive"), lambda r: r["perturbation"])
-        ]
+        lines += [*_method_findings(every, perturbation_columns(every, meta, "destructive"), lambda r: r.perturbation)]
         lines.append("")
     else:
         lines += _not_run("flow_steps")
@@ -584,9 +456,9 @@ def _links(title: str, paths: Sequence[str | Path]) -> list[str]:
     return [f"- {title}:"] + [f"  - [{Path(p).name}]({Path(p).as_posix()})" for p in paths]
 
 
-def _header(rows: list[dict], meta: dict, plots: Sequence[str | Path], videos: Sequence[str | Path]) -> list[str]:
-    errors = sum(r.get("error") is not None for r in rows)
-    wall = sum(float(r.get("wall_time") or 0.0) for r in rows)
+def _header(rows: list[EpisodeRow], meta: dict, plots: Sequence[str | Path], videos: Sequence[str | Path]) -> list[str]:
+    errors = sum(r.error is not None for r in rows)
+    wall = sum(r.wall_time for r in rows)
     versions = meta.get("versions") or {}
     version_text = ", ".join(f"{k} {versions[k]}" for k in sorted(versions)) if versions else "not recorded"
     episodes = f"{len(rows)}" + (f", of which {errors} ended in an error" if errors else "")
@@ -620,22 +492,22 @@ def _null_text(meta: dict) -> str:
     return f"{null}: {NULL_CONVENTIONS[null]}" if null in NULL_CONVENTIONS else "not recorded"
 
 
-def _errors_section(rows: list[dict]) -> list[str]:
-    failed = sorted((r for r in rows if r.get("error") is not None), key=lambda r: str(r["key"]))
+def _errors_section(rows: list[EpisodeRow]) -> list[str]:
+    failed = sorted((r for r in rows if r.error is not None), key=lambda r: r.key)
     lines = ["## Errors", ""]
     if not failed:
         return lines + ["No episode ended in an error.", ""]
     lines += [f"Episodes that ended in an error: {len(failed)}. Each counts as a failure in every rate.", ""]
     for row in failed[:ERRORS_LISTED]:
-        message = (str(row["error"]).strip().splitlines() or [""])[0][:200]
-        lines.append(f"- `{row['key']}`: {message}")
+        message = (str(row.error).strip().splitlines() or [""])[0][:200]
+        lines.append(f"- `{row.key}`: {message}")
     if len(failed) > ERRORS_LISTED:
         lines.append(f"- and {len(failed) - ERRORS_LISTED} more")
     return [*lines, ""]
 
 
 def render_report(
-    rows: Sequence[dict], meta: dict, plots: Sequence[str | Path] = (), videos: Sequence[str | Path] = ()
+    rows: Sequence[EpisodeRow], meta: dict, plots: Sequence[str | Path] = (), videos: Sequence[str | Path] = ()
 ) -> str:
     """The markdown report of ``rows`` (episodes) and ``meta`` (run.json); ``plots`` and ``videos`` are
     paths relative to the report, listed in its header."""
@@ -650,8 +522,6 @@ def render_report(
 
 def write_report(run_dir: str | Path) -> Path:
     """Write ``run_dir/report.md`` and the plots under ``run_dir/plots/``; returns the report's path."""
-    from rss_gym.benchmark.plots import plot_all
-
     run_dir = Path(run_dir)
     results = run_dir / "results.jsonl"
     if not results.is_file():

@@ -1,4 +1,4 @@
-"""Side-by-side videos of one episode run twice: the policy plain (left) and steered (right)."""
+"""Side-by-side videos of one episode run twice: the policy unsteered (left) and steered (right)."""
 
 from __future__ import annotations
 
@@ -7,15 +7,14 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from rss_gym.evaluation.rollouts import ActFn, EpisodeSpec
+from rss_gym.evaluation.rollouts import ActFn, Episode
 from rss_gym.tasks import suite as get_suite
 from rss_gym.video import VideoWriter, caption
+from rss_gym.wrappers import InstructionNoise
 
 
-def record(act: ActFn, spec: EpisodeSpec, size: int = 256) -> tuple[list[np.ndarray], bool, str]:
+def record(act: ActFn, spec: Episode, size: int = 256) -> tuple[list[np.ndarray], bool, str]:
     """Frames of one episode (the same reset as in the benchmark), its success and its instruction."""
-    from rss_gym.wrappers import InstructionNoise
-
     env = InstructionNoise(
         gym.make(get_suite(spec.suite).env_id, render_mode="rgb_array", render_size=(size, size)), spec.perturbation
     )
@@ -31,7 +30,7 @@ def record(act: ActFn, spec: EpisodeSpec, size: int = 256) -> tuple[list[np.ndar
 
 
 def side_by_side(
-    path: str | Path, left: tuple[str, ActFn], right: tuple[str, ActFn], spec: EpisodeSpec, size: int = 256
+    path: str | Path, left: tuple[str, ActFn], right: tuple[str, ActFn], spec: Episode, size: int = 256
 ) -> dict:
     """Write ``path``: the episode under ``left`` and ``right`` (name, act), captioned; returns outcomes."""
     runs = [(name, *record(act, spec, size)) for name, act in (left, right)]

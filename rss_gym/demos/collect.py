@@ -9,23 +9,11 @@ from pathlib import Path
 from tqdm import tqdm
 
 from rss_gym.demos.hdf5 import write_demos
-from rss_gym.demos.rollout import DEMO_INIT_OFFSET, Episode, EpisodeJob, run_expert_episode, run_many
+from rss_gym.demos.rollout import DEMO_INIT_OFFSET, DemoJob, DemoRun, run_demo, run_many, task_count
 from rss_gym.envs.tabletop.env import state_layout
 from rss_gym.tasks import suite as get_suite
 
 MAX_ROUNDS = 10  # rounds of replacing failed attempts by the next initial states
-
-
-def task_count(env_id: str) -> int:
-    """How many tasks an env registered by rss-gym has (its ``task=`` choices)."""
-    import gymnasium as gym
-
-    env = gym.make(env_id)
-    names = getattr(env.unwrapped, "names", None)
-    env.close()
-    if names is None:
-        raise ValueError(f"{env_id} does not list its tasks; give them with tasks=")
-    return len(names)
 
 
 def collect_demos(
@@ -44,7 +32,7 @@ def collect_demos(
 ) -> dict:
     """Collect ``episodes_per_task`` successful expert demonstrations of each task into ``out``.
 
-    Episode k of a task starts from fixed initial state ``DEMO_INIT_OFFSET + k`` (evaluations use
+    Demo k of a task starts from fixed initial state ``DEMO_INIT_OFFSET + k`` (evaluations use
     the states below it); a failed attempt is replaced by the next initial state, so the file is
     the same for the same arguments, whatever ``workers`` is. Returns a summary dict.
     """
@@ -54,11 +42,11 @@ def collect_demos(
     else:  # another rss-gym env (e.g. Meta-World MT10): episodes are told apart by their seed
         name, n_tasks, offset = env_id, (task_count(env_id) if tasks is None else 0), 0
     task_ids = list(range(n_tasks)) if tasks is None else list(tasks)
-    base = EpisodeJob(
+    base = DemoJob(
         name, 0, 0, noise=noise, seed=seed, obs_mode=obs_mode, image_size=image_size, env_id=env_id,
         wrist_camera=wrist_camera,
     )  # fmt: skip
-    kept: dict[int, list[Episode]] = {t: [] for t in task_ids}
+    kept: dict[int, list[DemoRun]] = {t: [] for t in task_ids}
     attempts = {t: 0 for t in task_ids}
     failures = 0
     bar = tqdm(total=episodes_per_task * len(task_ids), desc=f"collect {name}", disable=not progress, unit="demo")
@@ -71,9 +59,9 @@ def collect_demos(
                 attempts[t] += 1
         if not jobs:
             break
-        for ep in run_many(run_expert_episode, jobs, workers):
-            if ep.success:
-                kept[ep.job.task].append(ep)
+        for run in run_many(run_demo, jobs, workers):
+            if run.success:
+                kept[run.job.task].append(run)
                 bar.update(1)
             else:
                 failures += 1
@@ -81,7 +69,7 @@ def collect_demos(
     short = {t: episodes_per_task - len(v) for t, v in kept.items() if len(v) < episodes_per_task}
     if short:
         raise RuntimeError(f"the expert fell short of {episodes_per_task} successes on tasks {short} of {name}")
-    episodes = [ep for t in task_ids for ep in sorted(kept[t], key=lambda e: e.job.init_state)]
+    runs = [run for t in task_ids for run in sorted(kept[t], key=lambda r: r.job.init_state)]
     env_args = {"suite": name if env_id is None else None, "env_id": env_id or s.env_id, "noise": noise}
     layout = None
     if env_id is None:
@@ -90,5 +78,5 @@ def collect_demos(
             env_args["camera"] = "agentview"
             env_args["wrist_camera"] = wrist_camera
         layout = state_layout() if "state" in obs_mode else None
-    n = write_demos(out, episodes, env_args, layout)
-    return {"path": str(out), "demos": n, "failed_attempts": failures, "steps": sum(e.length for e in episodes)}
+    n = write_demos(out, runs, env_args, layout)
+    return {"path": str(out), "demos": n, "failed_attempts": failures, "steps": sum(r.length for r in runs)}

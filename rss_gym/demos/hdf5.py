@@ -26,7 +26,8 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from rss_gym.demos.rollout import Episode
+from rss_gym.demos.rollout import DemoRun
+from rss_gym.tasks import find_task
 
 
 @dataclass
@@ -62,11 +63,9 @@ def robomimic_env_args(env_args: dict) -> dict:
 
 
 def write_demos(
-    path: str | Path, episodes: Iterable[Episode], env_args: dict, state_layout: dict[str, slice] | None = None
+    path: str | Path, runs: Iterable[DemoRun], env_args: dict, state_layout: dict[str, slice] | None = None
 ) -> int:
-    """Write ``episodes`` to ``path`` atomically (temp file, then rename); returns how many."""
-    from rss_gym.tasks import find_task
-
+    """Write the recorded expert ``runs`` to ``path`` atomically (temp file, then rename); returns how many."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".hdf5.tmp")
@@ -78,32 +77,32 @@ def write_demos(
     try:
         with h5py.File(tmp, "w") as f:
             data = f.create_group("data")
-            for ep in episodes:
+            for run in runs:
                 name = f"demo_{n}"
                 g = data.create_group(name)
-                for group, obs in (("obs", ep.obs), ("next_obs", ep.next_obs)):
+                for group, obs in (("obs", run.obs), ("next_obs", run.next_obs)):
                     for key, arr in obs.items():
                         compression = "gzip" if key.endswith("image") else None
                         g.create_dataset(f"{group}/{camera_key(key, camera)}", data=arr, compression=compression)
-                if ep.states is not None:
-                    g.create_dataset("states", data=ep.states)
-                g.create_dataset("actions", data=ep.actions)
-                if ep.executed_actions is not None:
-                    g.create_dataset("executed_actions", data=ep.executed_actions)
-                g.create_dataset("rewards", data=ep.rewards)
-                g.create_dataset("dones", data=ep.dones)
-                split = "train" if ep.job.env_id else find_task(ep.job.suite, ep.job.task).split
+                if run.states is not None:
+                    g.create_dataset("states", data=run.states)
+                g.create_dataset("actions", data=run.actions)
+                if run.executed_actions is not None:
+                    g.create_dataset("executed_actions", data=run.executed_actions)
+                g.create_dataset("rewards", data=run.rewards)
+                g.create_dataset("dones", data=run.dones)
+                split = "train" if run.job.env_id else find_task(run.job.suite, run.job.task).split
                 g.attrs.update(
-                    num_samples=len(ep.actions),
-                    instruction=ep.instruction,
-                    task_id=ep.task_id,
-                    task_index=ep.job.task,
-                    init_state=ep.job.init_state,
-                    suite=ep.job.suite,
+                    num_samples=len(run.actions),
+                    instruction=run.instruction,
+                    task_id=run.task_id,
+                    task_index=run.job.task,
+                    init_state=run.job.init_state,
+                    suite=run.job.suite,
                 )
                 masks[split].append(name)
-                instructions.setdefault(ep.instruction, None)
-                total += len(ep.actions)
+                instructions.setdefault(run.instruction, None)
+                total += len(run.actions)
                 n += 1
             data.attrs["env_args"] = json.dumps(robomimic_env_args(env_args))
             data.attrs["total"] = total

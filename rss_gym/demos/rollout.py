@@ -1,4 +1,4 @@
-"""One scripted-expert episode in a Tabletop env, and running many of them on all cores."""
+"""One scripted-expert demonstration run in an rss-gym env, and running many of them on all cores."""
 
 from __future__ import annotations
 
@@ -8,15 +8,19 @@ import zlib
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 
+import gymnasium as gym
 import numpy as np
+
+from rss_gym.expert import expert
+from rss_gym.tasks import suite
 
 #: Demonstrations start from these fixed initial states on; evaluations use the ones below.
 DEMO_INIT_OFFSET = 1000
 
 
 @dataclass(frozen=True)
-class EpisodeJob:
-    """What to roll out: a suite's task from its ``init_state``-th fixed initial state."""
+class DemoJob:
+    """What to run the expert on: a suite's task from its ``init_state``-th fixed initial state."""
 
     suite: str
     task: int
@@ -33,8 +37,10 @@ class EpisodeJob:
 
 
 @dataclass
-class Episode:
-    job: EpisodeJob
+class DemoRun:
+    """One run of the expert: its outcome and, when its job says ``record``, what it saw and did."""
+
+    job: DemoJob
     instruction: str
     task_id: str
     success: bool
@@ -49,15 +55,20 @@ class Episode:
     states: np.ndarray | None = None  # the simulator state before each step (envs with get_state)
 
 
+def task_count(env_id: str) -> int:
+    """How many tasks an env registered by rss-gym has (its ``task=`` choices)."""
+    env = gym.make(env_id)
+    names = getattr(env.unwrapped, "names", None)
+    env.close()
+    if names is None:
+        raise ValueError(f"{env_id} does not list its tasks; give them with tasks=")
+    return len(names)
+
+
 _ENVS: dict[tuple, object] = {}
 
 
-def _env(job: EpisodeJob):
-    import gymnasium as gym
-
-    import rss_gym  # noqa: F401  (registers the envs in worker processes)
-    from rss_gym.tasks import suite
-
+def _env(job: DemoJob):
     key = (job.env_id, job.suite, job.obs_mode, job.image_size, job.frames, job.frame_size, job.wrist_camera)
     if key not in _ENVS:
         if job.env_id is not None:
@@ -74,10 +85,8 @@ def _env(job: EpisodeJob):
     return _ENVS[key]
 
 
-def run_expert_episode(job: EpisodeJob) -> Episode:
-    """Roll the suite's scripted expert out once; deterministic in ``job``."""
-    from rss_gym.expert import expert
-
+def run_demo(job: DemoJob) -> DemoRun:
+    """Run the env's scripted expert once; deterministic in ``job``."""
     env = _env(job)
     noise_seed = zlib.crc32(f"{job.env_id or job.suite}/{job.task}/{job.init_state}/{job.seed}".encode())
     if job.env_id is None:
@@ -112,16 +121,16 @@ def run_expert_episode(job: EpisodeJob) -> Episode:
         if terminated or truncated:
             success = bool(info["is_success"])
             break
-    ep = Episode(job, obs["instruction"], info["task_id"], success, length, frames=frames)
+    run = DemoRun(job, obs["instruction"], info["task_id"], success, length, frames=frames)
     if job.record:
-        ep.obs = {k: np.asarray(v) for k, v in obs_log.items()}
-        ep.next_obs = {k: np.concatenate([ep.obs[k][1:], np.asarray(obs[k])[None]]) for k in keys}
-        ep.states = np.asarray(states, dtype=np.float64) if states else None
-        ep.actions = np.asarray(actions, dtype=np.float32)
-        ep.executed_actions = np.asarray(executed, dtype=np.float32)
-        ep.rewards = np.asarray(rewards, dtype=np.float32)
-        ep.dones = np.asarray(dones, dtype=bool)
-    return ep
+        run.obs = {k: np.asarray(v) for k, v in obs_log.items()}
+        run.next_obs = {k: np.concatenate([run.obs[k][1:], np.asarray(obs[k])[None]]) for k in keys}
+        run.states = np.asarray(states, dtype=np.float64) if states else None
+        run.actions = np.asarray(actions, dtype=np.float32)
+        run.executed_actions = np.asarray(executed, dtype=np.float32)
+        run.rewards = np.asarray(rewards, dtype=np.float32)
+        run.dones = np.asarray(dones, dtype=bool)
+    return run
 
 
 def default_workers() -> int:
@@ -129,8 +138,8 @@ def default_workers() -> int:
 
 
 def run_many(
-    fn: Callable[[EpisodeJob], Episode], jobs: Iterable[EpisodeJob], workers: int | None = None
-) -> Iterator[Episode]:
+    fn: Callable[[DemoJob], DemoRun], jobs: Iterable[DemoJob], workers: int | None = None
+) -> Iterator[DemoRun]:
     """``fn`` over ``jobs`` on ``workers`` processes, yielding results in job order."""
     jobs = list(jobs)
     workers = default_workers() if workers is None else workers

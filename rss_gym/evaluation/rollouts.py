@@ -14,13 +14,18 @@ import numpy as np
 from tqdm import tqdm
 
 from rss_gym.tasks import suite as get_suite
+from rss_gym.wrappers import InstructionNoise
 
+#: A batch of observations (``{"instruction": [str], "state": (N, d), ...}``) -> (N, action_dim) actions.
 ActFn = Callable[[dict[str, Any]], np.ndarray]
 
 
 @dataclass(frozen=True)
-class EpisodeSpec:
-    """One evaluation episode: a task's fixed initial state under a perturbation (spec string)."""
+class Episode:
+    """One evaluation episode: a task's fixed initial state under a perturbation (spec string).
+
+    Make it with :func:`episode`, which seeds it from what it is.
+    """
 
     suite: str
     task: int
@@ -45,9 +50,14 @@ class EpisodeResult:
     error: str | None = None
 
 
-def episode_seed(suite: str, task: int, k: int, perturbation: str, seed: int) -> int:
-    """The seed of one episode: a function of what it is, not of when or where it runs."""
-    return zlib.crc32(f"{suite}/{task}/{k}/{perturbation}/{seed}".encode())
+def episode(suite: str, task: int, init_state: int, perturbation: str = "origin", seed: int = 0) -> Episode:
+    """The episode of ``task``'s initial state ``init_state`` under ``perturbation`` (its full spec,
+    parameters included) in the run seeded ``seed``. Its own seed is a function of all of these,
+    not of when or where it runs: ``evaluate()``, ``rss-gym eval`` and the benchmark all make their
+    episodes here, so the same episode is the same in each."""
+    name = get_suite(suite).name
+    key = f"{name}/{task}/{init_state}/{perturbation}/{seed}"
+    return Episode(name, task, init_state, perturbation, zlib.crc32(key.encode()))
 
 
 class EnvPool:
@@ -57,8 +67,6 @@ class EnvPool:
         self.obs_mode, self.image_size, self._free, self._all = obs_mode, image_size, {}, []
 
     def take(self, suite: str, perturbation: str, rewrites: dict | None = None) -> gym.Env:
-        from rss_gym.wrappers import InstructionNoise
-
         free = self._free.setdefault(suite, [])
         if free:
             base = free.pop()
@@ -82,10 +90,10 @@ def _error(e: BaseException) -> str:
 
 def run_episodes(
     act: ActFn,
-    specs: Sequence[EpisodeSpec],
+    specs: Sequence[Episode],
     num_envs: int = 8,
     pool: EnvPool | None = None,
-    on_result: Callable[[EpisodeSpec, EpisodeResult], None] | None = None,
+    on_result: Callable[[Episode, EpisodeResult], None] | None = None,
     progress: bool = False,
     rewrites: dict | None = None,
 ) -> list[EpisodeResult]:
@@ -176,40 +184,3 @@ def run_episodes(
     if own_pool:
         pool.close()
     return results  # type: ignore[return-value]
-
-
-def evaluate(
-    act: ActFn,
-    suite: str,
-    tasks: Sequence[int] | None = None,
-    episodes_per_task: int = 10,
-    perturbation: str = "origin",
-    perturbation_params: dict[str, Any] | None = None,
-    seed: int = 0,
-    num_envs: int = 8,
-    obs_mode: str = "state",
-    image_size: int = 128,
-    progress: bool = False,
-) -> list[EpisodeResult]:
-    """Run ``act`` (batched observations -> (N, 4) actions) on fixed initial states 0..episodes-1.
-
-    Each episode's initial state and instruction perturbation depend only on (suite, task,
-    initial state, the perturbation's full spec with its parameters, seed), so results do not
-    depend on ``num_envs``, and an episode here is the same episode as in ``rss-gym eval`` and
-    the benchmark (which seed it by the same spec).
-    """
-    from rss_gym.language.registry import format_spec
-
-    s = get_suite(suite)
-    spec = format_spec(perturbation, perturbation_params or {})
-    task_ids = list(range(len(s.tasks))) if tasks is None else list(tasks)
-    specs = [
-        EpisodeSpec(s.name, t, k, spec, episode_seed(s.name, t, k, spec, seed))
-        for t in task_ids
-        for k in range(episodes_per_task)
-    ]
-    pool = EnvPool(obs_mode, image_size)
-    try:
-        return run_episodes(act, specs, num_envs, pool, progress=progress)
-    finally:
-        pool.close()

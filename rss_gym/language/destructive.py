@@ -6,6 +6,7 @@ import numpy as np
 
 from rss_gym.language.lexicon import lexicon
 from rss_gym.language.registry import Context, register
+from rss_gym.language.teachers.grammar import GrammarTeacher
 
 
 @register("origin", category="destructive", preserves_meaning=True)
@@ -32,8 +33,6 @@ def simple(text: str, rng: np.random.Generator, context: Context, phrases: list[
 @register("multi", category="destructive", preserves_meaning=True)
 def multi(text: str, rng: np.random.Generator, context: Context, teacher=None) -> str:
     """A paraphrase drawn from the evaluation teacher (the built-in one's eval partition by default)."""
-    from rss_gym.language.teachers.grammar import GrammarTeacher
-
     teacher = teacher or GrammarTeacher("eval")
     seed = int(rng.integers(2**31))
     return teacher.paraphrases(text, 1, seed=seed, intent=context.intent)[0]

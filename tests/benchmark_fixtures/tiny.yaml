@@ -11,7 +11,7 @@ experiments:
   ood: {suite: goal, adapt_steps: [10], adapt_demos: 1, episodes_per_task: 1}
   teacher: {suite: goal, perturbations: [R1, R2], episodes_per_task: 1}
   mcsi_teachers: {suite: goal, teachers: [grammar, handwritten], sources: [handwritten], perturbations: [R2], episodes_per_task: 1}
-  gamma: {gammas: [1.0, 2.0], trainings: [plain]}
+  gamma: {gammas: [1.0, 2.0], trainings: [base]}
   flow_steps: {suite: goal, steps: [2]}
 videos: {count: 1, size: 96}
 workers: 2

@@ -13,6 +13,7 @@ import yaml
 
 from rss_gym.envs.camera_image import CameraImage
 from rss_gym.envs.composed import ComposedEnv
+from rss_gym.envs.fetch.expert import FetchExpert
 from rss_gym.envs.task_choice import task_index
 from rss_gym.wrappers.language_conditioned import LanguageConditioned
 
@@ -119,3 +120,7 @@ class FetchLangEnv(ComposedEnv):
             chain = CameraImage(chain, fetch, image_size, camera, keep_state=obs_mode == "state+pixels")
         super().__init__(chain, fetch)
         self.base = base
+
+    def make_expert(self, noise: float = 0.0, seed: int | None = None) -> FetchExpert:
+        """This env's scripted expert (what ``rss_gym.expert(env)`` returns); FetchSlide has none."""
+        return FetchExpert(self.core, self.base, noise=noise, seed=seed)

@@ -4,18 +4,20 @@ from __future__ import annotations
 
 import numpy as np
 
+from rss_gym.envs.scripted_expert import ScriptedExpert
 from rss_gym.envs.skills import CLOSE, HOLD, OPEN, PushSkill, move
-from rss_gym.expert import ScriptedExpert
+
+EXPERT_BASES = ("FetchReach", "FetchPush", "FetchPickAndPlace")  # FetchSlide: a throw the arm cannot repeat reliably
 
 
 class FetchExpert(ScriptedExpert):
-    """Closed-loop expert over the Fetch env's simulator state; ``act(obs) -> action``."""
+    """Closed-loop expert over the simulator state of ``fetch``, a gymnasium-robotics ``base`` env
+    (one of :data:`EXPERT_BASES`); ``act(obs) -> action``."""
 
-    def __init__(self, fetch, noise: float = 0.0, seed: int | None = None):
-        self.base = fetch.unwrapped
-        self.kind = type(self.base).__name__
-        if "Slide" in self.kind:
-            raise TypeError("no scripted expert for FetchSlide (a throw the arm cannot repeat reliably)")
+    def __init__(self, fetch, base: str, noise: float = 0.0, seed: int | None = None):
+        if base not in EXPERT_BASES:
+            raise TypeError(f"no scripted expert for {base}; experts exist for: {list(EXPERT_BASES)}")
+        self.base, self.kind = fetch.unwrapped, base
         super().__init__(noise, seed)
 
     def restart(self) -> None:
@@ -28,9 +30,9 @@ class FetchExpert(ScriptedExpert):
 
     def act(self, obs=None) -> np.ndarray:
         grip, goal = self._site("robot0:grip"), self.base.goal.copy()
-        if "Reach" in self.kind:
+        if self.kind == "FetchReach":
             action = move(grip, goal, HOLD)
-        elif "Push" in self.kind:
+        elif self.kind == "FetchPush":
             action = self.pusher.act(grip, self._site("object0"), goal[:2])
         else:
             action = self._pick_place(grip, self._site("object0"), goal)

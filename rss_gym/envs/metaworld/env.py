@@ -11,8 +11,8 @@ import numpy as np
 import yaml
 from gymnasium import spaces
 
+from rss_gym.envs.metaworld.expert import MetaWorldExpert
 from rss_gym.envs.task_choice import task_index
-from rss_gym.expert import ScriptedExpert
 from rss_gym.instruction_space import instruction_space
 
 
@@ -106,23 +106,6 @@ class MetaWorldMT10LangEnv(gym.Env):
         for env in self._envs.values():
             env.close()
 
-
-class MetaWorldExpert(ScriptedExpert):
-    """Meta-World's own scripted policy for the current task."""
-
-    def __init__(self, env: MetaWorldMT10LangEnv, noise: float = 0.0, seed: int | None = None):
-        self.env = env
-        super().__init__(noise, seed)
-
-    def restart(self) -> None:
-        self._policies: dict[str, Any] = {}
-
-    def act(self, obs) -> np.ndarray:
-        from metaworld.policies import ENV_POLICY_MAP
-
-        name = self.env.task_name
-        if name not in self._policies:
-            self._policies[name] = ENV_POLICY_MAP[name]()
-        state = np.array(obs["state"], dtype=np.float64)
-        state[-3:] = self.env.sawyer()._target_pos  # the goal, as the scripted policies expect it
-        return self.noisy(np.asarray(self._policies[name].get_action(state), dtype=np.float32))
+    def make_expert(self, noise: float = 0.0, seed: int | None = None) -> MetaWorldExpert:
+        """Meta-World's scripted policy for the current task (what ``rss_gym.expert(env)`` returns)."""
+        return MetaWorldExpert(self, noise=noise, seed=seed)

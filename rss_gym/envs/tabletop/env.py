@@ -13,6 +13,7 @@ import numpy as np
 from gymnasium import spaces
 
 from rss_gym.envs.tabletop import conditions
+from rss_gym.envs.tabletop.expert import TabletopExpert
 from rss_gym.envs.tabletop.layout import Layout, sample_layout
 from rss_gym.envs.tabletop.scene import TABLE_TOP, catalogue, object_spec, scene_model
 from rss_gym.instruction_space import instruction_space
@@ -242,6 +243,10 @@ class TabletopEnv(gym.Env):
     def body_name(self, role: str) -> str:
         """The scene object that plays ``role`` (``target`` / ``other``) in this episode."""
         return self.layout.roles.get(role, role) if self.layout else role
+
+    def make_expert(self, noise: float = 0.0, seed: int | None = None) -> TabletopExpert:
+        """This env's scripted expert (what ``rss_gym.expert(env)`` returns)."""
+        return TabletopExpert(self, noise=noise, seed=seed)
 
     # ---- observation ----------------------------------------------------------------------
 

@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
+from rss_gym.envs.scripted_expert import ScriptedExpert
 from rss_gym.envs.skills import CLOSE, HOLD, OPEN, PushSkill, move
 from rss_gym.envs.tabletop import conditions
-from rss_gym.envs.tabletop.env import TabletopEnv
 from rss_gym.envs.tabletop.scene import TABLE_TOP, object_spec
-from rss_gym.expert import ScriptedExpert
+
+if TYPE_CHECKING:
+    from rss_gym.envs.tabletop.env import TabletopEnv
 
 LIFT_Z = TABLE_TOP + 0.2
 SAFE_Z = TABLE_TOP + 0.09

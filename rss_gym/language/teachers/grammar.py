@@ -6,6 +6,7 @@ import numpy as np
 
 from rss_gym.language.lexicon import PARTITIONS, lexicon
 from rss_gym.language.parser import parse_instruction
+from rss_gym.language.registry import perturb
 from rss_gym.language.teachers.base import check_request
 from rss_gym.tasks.intent import Intent, ObjectRef
 from rss_gym.tasks.render import grammar, render_object
@@ -40,8 +41,6 @@ class GrammarTeacher:
         if variant == "multi" and intent is not None:
             make = lambda: self._sentence(intent, rng)  # noqa: E731
         else:
-            from rss_gym.language.registry import perturb
-
             name = "r0" if variant == "multi" else variant
             kwargs = {"partition": self.partition} if name in ("r0", "r1", "r2") else {}
             make = lambda: perturb(name, instruction, seed=rng, intent=intent, **kwargs)  # noqa: E731

@@ -8,14 +8,15 @@ import numpy as np
 
 from rss_gym.language.teachers.base import Teacher
 from rss_gym.tasks.intent import Intent
+from rss_gym.text_encoders import MiniLMEncoder
 
 
 class SimilarityFilter:
     """Wraps a teacher; keeps rewrites whose cosine similarity to the instruction is >= ``threshold``.
 
     ``encode`` maps a list of strings to an (n, d) array; by default the frozen all-MiniLM-L6-v2
-    encoder (extra ``minilm``). It asks the teacher for more rewrites (up to ``max_rounds`` times
-    as many) until ``k`` pass, and raises if none does.
+    encoder. It asks the teacher for more rewrites (up to ``max_rounds`` times as many) until
+    ``k`` pass, and raises if none does.
     """
 
     def __init__(
@@ -26,11 +27,7 @@ class SimilarityFilter:
         max_rounds: int = 3,
     ):
         self.teacher, self.threshold, self.max_rounds = teacher, threshold, max_rounds
-        if encode is None:
-            from rss_gym.policies.text_encoders import MiniLMEncoder
-
-            encode = MiniLMEncoder().encode_numpy
-        self.encode = encode
+        self.encode = encode if encode is not None else MiniLMEncoder().encode_numpy
 
     def similarities(self, instruction: str, rewrites: list[str]) -> np.ndarray:
         emb = np.asarray(self.encode([instruction, *rewrites]), dtype=np.float64)

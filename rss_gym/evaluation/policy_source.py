@@ -19,9 +19,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import stable_baselines3
 import torch
 
-ActFn = Callable[[dict[str, Any]], np.ndarray]
+from rss_gym.evaluation.rollouts import ActFn
+from rss_gym.policies import load_policy
+from rss_gym.policies.base import as_batch
+from rss_gym.wrappers import ResidualSteering
+from rss_gym.wrappers.sb3 import InstructionEncoder
+
 SB3_ALGOS = ("a2c", "ddpg", "dqn", "ppo", "sac", "td3")
 
 
@@ -33,8 +39,6 @@ def load_actor(source: str) -> Actor:
     if Path(path).is_dir():
         if not (Path(path) / "config.json").exists():
             raise ValueError(f"{path} is no rss-gym checkpoint (no config.json)")
-        from rss_gym.policies import load_policy
-
         return Actor(load_policy(path))
     if source.startswith("ckpt:"):
         raise FileNotFoundError(f"no checkpoint directory {path}")
@@ -82,8 +86,6 @@ class Actor:
         return mode or "state", tuple(size) if size else 128
 
     def act_fn(self, gamma: float = 1.0, flow_steps: int | None = None) -> ActFn:
-        from rss_gym.wrappers import ResidualSteering
-
         p = self.policy
         call: dict[str, Any] = {}
         if flow_steps is not None:  # passed with each call: the policy itself is left as it is
@@ -93,7 +95,6 @@ class Actor:
         model = ResidualSteering(p, gamma=gamma) if gamma != 1.0 else p
         if hasattr(p, "act") and hasattr(p, "obs_keys"):  # an rss-gym LanguagePolicy
             return lambda batch: p.act(batch, model=model, **call)
-        from rss_gym.policies.base import as_batch
 
         @torch.no_grad()
         def act(batch: dict[str, Any]) -> np.ndarray:
@@ -109,8 +110,6 @@ class SB3Actor(Actor):
     """A stable-baselines3 model: instructions encoded as its observation space says."""
 
     def __init__(self, path: str):
-        from rss_gym.wrappers.sb3 import InstructionEncoder
-
         if not Path(path).is_file() and Path(path + ".zip").is_file():
             path += ".zip"  # as stable-baselines3's load
         if not Path(path).is_file():
@@ -123,8 +122,6 @@ class SB3Actor(Actor):
             data = json.loads(z.read("data"))
         module = data.get("policy_class", {}).get("__module__", "")
         algo = next((a for a in SB3_ALGOS if f".{a}." in module), "ppo")  # common.policies: PPO / A2C
-        import stable_baselines3
-
         self.model = getattr(stable_baselines3, algo.upper()).load(path, device="cpu")
         space = self.model.observation_space
         if "instruction" not in getattr(space, "spaces", {}):
@@ -134,18 +131,14 @@ class SB3Actor(Actor):
         self.policy = self.model
 
     def act_fn(self, gamma: float = 1.0, flow_steps: int | None = None) -> ActFn:
-        from rss_gym.wrappers.sb3 import SB3ResidualSteering
-
         if flow_steps is not None:
             raise ValueError("flow_steps applies to flow policies, not to stable-baselines3 models")
-        null = self.encoder("")
+        # the steering leaves the model as it is: a worker's cached model stays unsteered
+        model = ResidualSteering(self.model, gamma, null=self.encoder("")) if gamma != 1.0 else self.model
 
         def act(batch: dict[str, Any]) -> np.ndarray:
             obs = {k: np.asarray(batch[k]) for k in self.keys}
             obs["instruction"] = np.stack([self.encoder(t) for t in batch["instruction"]])
-            if gamma == 1.0:
-                return self.model.predict(obs, deterministic=True)[0]
-            with SB3ResidualSteering(self.model, gamma, null=null) as steered:  # restores the model after
-                return steered.predict(obs, deterministic=True)[0]
+            return model.predict(obs, deterministic=True)[0]
 
         return act

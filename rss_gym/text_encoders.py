@@ -1,4 +1,4 @@
-"""Text encoders for language-conditioned policies: a trainable one and frozen all-MiniLM-L6-v2.
+"""Text encoders: a trainable one and frozen all-MiniLM-L6-v2, for the policies and the paraphrase similarity filter.
 
 Both map a list of strings to a (B, dim) tensor, cache by string, and give the null
 instruction ``""`` a defined embedding (the trainable one learns it; see condition dropout).

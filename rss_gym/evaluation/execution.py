@@ -1,8 +1,9 @@
-"""Running the plan's work units: in this process, on a pool of local processes, or on a Ray cluster.
+"""Running work units: in this process, on a pool of local processes, or on a Ray cluster; and
+:func:`evaluate`, the Python API's front door to the same unit runner.
 
 A unit runs its episodes in lockstep with one batched policy call per step (see
-``rss_gym.evaluation.run_episodes``) and returns one row per episode; the driver appends the rows
-to ``results.jsonl`` as each unit finishes. A unit whose process dies is run again (up to
+:func:`~rss_gym.evaluation.rollouts.run_episodes`) and returns one row per episode; the driver appends
+the rows to ``results.jsonl`` as each unit finishes. A unit whose process dies is run again (up to
 ``retries`` times), so a killed worker costs time but no episode; units already recorded are
 skipped, which is how ``--resume`` works.
 """
@@ -17,73 +18,118 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+import torch
 from tqdm import tqdm
 
-from rss_gym.benchmark.plan import Episode, Unit
-from rss_gym.benchmark.results import ResultsLog
-from rss_gym.evaluation.rollouts import EnvPool, EpisodeResult, run_episodes
+from rss_gym.evaluation.labels import PERTURBATION_LABELS
+from rss_gym.evaluation.policy_source import load_actor
+from rss_gym.evaluation.results import EpisodeRow, ResultsLog
+from rss_gym.evaluation.rollouts import ActFn, EnvPool, EpisodeResult, episode, run_episodes
+from rss_gym.evaluation.units import PolicyEpisode, Unit, chunked
+from rss_gym.language.registry import format_spec, parse_spec
+from rss_gym.tasks import suite as get_suite
 
 BACKENDS = ("local", "ray")
 _worker: dict[str, Any] = {"actors": {}, "pools": {}}  # pools by (obs_mode, image_size)
 
 
-def run_unit(unit: Unit) -> list[dict]:
-    """Run one unit's episodes (one torch thread, seeded by the unit's id) and return their rows."""
-    import torch
+def run_unit(unit: Unit, act: ActFn | None = None, pool: EnvPool | None = None) -> list[EpisodeRow]:
+    """Run one unit's episodes (one torch thread, seeded by the unit's id) and return their rows.
 
-    from rss_gym.benchmark.policy_source import load_actor
-
-    if unit.source not in _worker["actors"]:
-        _worker["actors"][unit.source] = load_actor(unit.source)
-    actor = _worker["actors"][unit.source]
-    observation = actor.observation  # (obs_mode, image_size)
-    if observation not in _worker["pools"]:
-        _worker["pools"][observation] = EnvPool(*observation)
-    pool = _worker["pools"][observation]
-    act = actor.act_fn(unit.gamma, unit.flow_steps)
+    Without ``act`` the policy is ``unit.source``, loaded once per process and steered at
+    ``unit.gamma``; with it, ``act`` runs as it is (``evaluate()``'s in-process policy).
+    """
+    if act is None:
+        if unit.source not in _worker["actors"]:
+            _worker["actors"][unit.source] = load_actor(unit.source)
+        actor = _worker["actors"][unit.source]
+        act = actor.act_fn(unit.gamma, unit.flow_steps)
+        if actor.observation not in _worker["pools"]:  # (obs_mode, image_size)
+            _worker["pools"][actor.observation] = EnvPool(*actor.observation)
+        pool = _worker["pools"][actor.observation]
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
         with torch.random.fork_rng():
             torch.manual_seed(zlib.crc32(unit.id.encode()))
-            specs = [e.spec_for_env() for e in unit.episodes]
+            specs = [e.episode for e in unit.episodes]
             results = run_episodes(act, specs, num_envs=len(specs), pool=pool, rewrites=unit.rewrites)
     finally:
         torch.set_num_threads(threads)
     return [episode_row(unit, e, r) for e, r in zip(unit.episodes, results, strict=True)]
 
 
-def episode_row(unit: Unit, ep: Episode, r: EpisodeResult) -> dict:
-    from rss_gym.language.registry import parse_spec
-
-    steps = parse_spec(ep.spec)
+def episode_row(unit: Unit, ep: PolicyEpisode, r: EpisodeResult) -> EpisodeRow:
+    """The row of ``results.jsonl`` that records ``ep``'s result ``r``."""
+    steps = parse_spec(ep.episode.perturbation)
     params = steps[0][1] if len(steps) == 1 else {name: p for name, p in steps}
-    return {
-        "key": ep.key,
-        "experiments": list(unit.experiments.get(ep.key, ())),
-        "suite": ep.suite,
-        "task": ep.task,
-        "task_id": r.task_id,
-        "init_state": ep.init_state,
-        "perturbation": ep.label,
-        "perturbation_spec": ep.spec,
-        "perturbation_params": params,
-        "instruction_original": r.instruction_original,
-        "instruction": r.instruction,
-        "policy": unit.policy,
-        "training": unit.training,
-        "head": unit.head,
-        "adapt_steps": unit.adapt_steps,
-        "gamma": unit.gamma,
-        "method": unit.method(),
-        "flow_steps": unit.flow_steps,
-        "seed": ep.seed,
-        "success": r.success,
-        "steps": r.steps,
-        "wall_time": round(r.seconds, 4),
-        "error": r.error,
-        "unit": unit.id,
-    }
+    return EpisodeRow(
+        key=ep.key,
+        experiments=list(unit.experiments.get(ep.key, ())),
+        suite=ep.episode.suite,
+        task=ep.episode.task,
+        task_id=r.task_id,
+        init_state=ep.episode.init_state,
+        perturbation=ep.label,
+        perturbation_spec=ep.episode.perturbation,
+        perturbation_params=params,
+        instruction_original=r.instruction_original,
+        instruction=r.instruction,
+        policy=unit.policy,
+        training=unit.training,
+        head=unit.head,
+        adapt_steps=unit.adapt_steps,
+        gamma=unit.gamma,
+        method=unit.method,
+        flow_steps=unit.flow_steps,
+        seed=ep.episode.seed,
+        success=r.success,
+        steps=r.steps,
+        wall_time=round(r.seconds, 4),
+        error=r.error,
+        unit=unit.id,
+    )
+
+
+def evaluate(
+    act: ActFn,
+    suite: str,
+    tasks: Sequence[int] | None = None,
+    episodes_per_task: int = 10,
+    perturbation: str = "origin",
+    perturbation_params: dict[str, Any] | None = None,
+    seed: int = 0,
+    num_envs: int = 8,
+    obs_mode: str = "state",
+    image_size: int = 128,
+    name: str = "policy",
+) -> list[EpisodeRow]:
+    """Run ``act`` (batched observations -> (N, action_dim) actions) on the fixed initial states
+    0..episodes_per_task-1 of ``tasks`` (default: all) under ``perturbation``; one row per episode.
+
+    The episodes are made and run as ``rss-gym eval`` and the benchmark make and run theirs (one
+    seed per episode from its full spec, :func:`run_unit` on lockstep batches of ``num_envs``), so
+    an episode here gives the row it gives there. ``act`` runs as it is: steer it yourself, e.g.
+    with ``ResidualSteering``. ``name`` is the policy's name in the rows' keys.
+    """
+    s = get_suite(suite)
+    spec = format_spec(perturbation, perturbation_params or {})
+    label = next((k for k, v in PERTURBATION_LABELS.items() if v == spec), spec)
+    task_ids = list(range(len(s.tasks))) if tasks is None else list(tasks)
+    episodes = [
+        PolicyEpisode(episode(s.name, t, k, spec, seed), label, name, 1.0)
+        for t in task_ids
+        for k in range(episodes_per_task)
+    ]
+    units = chunked(
+        f"{s.name}/{name}/gamma1", episodes, {e.key: () for e in episodes}, num_envs, source="", policy=name, training="base",
+        head="", adapt_steps=None, gamma=1.0, flow_steps=None,
+    )  # fmt: skip
+    pool = EnvPool(obs_mode, image_size)
+    try:
+        return [row for unit in units for row in run_unit(unit, act, pool)]
+    finally:
+        pool.close()
 
 
 def pending_units(units: Sequence[Unit], done: set[str]) -> list[Unit]:

@@ -1,0 +1,33 @@
+"""The files that describe a run, written atomically: ``run.json``, ``config.yaml``, ``timings.json``."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import platform
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+PACKAGES = ("rss-gym", "torch", "mujoco", "gymnasium", "gymnasium-robotics", "numpy", "stable-baselines3", "ray")
+
+
+def versions() -> dict[str, str]:
+    """The versions of Python and of the packages a run's numbers depend on."""
+    out = {"python": platform.python_version()}
+    for p in PACKAGES:
+        with contextlib.suppress(metadata.PackageNotFoundError):
+            out[p] = metadata.version(p)
+    return out
+
+
+def atomic_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file, so a reader never sees half of it."""
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def atomic_json(path: Path, data: Any) -> None:
+    atomic_text(path, json.dumps(data, indent=2) + "\n")

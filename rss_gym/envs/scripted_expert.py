@@ -1,0 +1,38 @@
+"""The base of the envs' scripted experts: a seeded ``reset`` and DART-style motion noise."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class ScriptedExpert:
+    """What every scripted expert shares: a seeded ``reset`` and DART-style motion noise.
+
+    Subclasses implement ``restart()`` (start the task over) and ``act(obs)``, ending it with
+    ``return self.noisy(action)``. An env offers its expert by ``make_expert(noise, seed)``.
+    """
+
+    def __init__(self, noise: float = 0.0, seed: int | None = None):
+        self.noise = float(noise)
+        self.rng = np.random.default_rng(seed)
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        self.restart()
+
+    def restart(self) -> None:
+        """Start the task over."""
+
+    def noisy(self, action: np.ndarray) -> np.ndarray:
+        """The action to send: Gaussian noise of scale ``noise`` on the three motion dimensions.
+
+        The noise widens the states the demonstrations visit, while ``clean_action`` keeps the
+        expert's own command there, which is what a cloned policy should learn.
+        """
+        self.clean_action = np.clip(action, -1.0, 1.0).astype(np.float32)
+        if self.noise > 0:
+            action = np.array(action)
+            action[:3] += self.rng.normal(0.0, self.noise, 3)
+        return np.clip(action, -1.0, 1.0).astype(np.float32)

@@ -1,0 +1,125 @@
+"""``results.jsonl``: one JSON row per finished episode, appended and flushed as episodes finish.
+
+A run killed mid-write leaves at most one truncated last line; :func:`read_rows` drops it (and
+:class:`ResultsLog` cuts it off before appending), so a resumed run neither loses nor duplicates
+an episode. Rows are told apart by their ``key``. A row is an :class:`EpisodeRow`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+# Old files name the unsteered training kind "plain"; it is "base" now.
+_OLD_TRAININGS = {"plain": "base"}
+
+
+@dataclass(frozen=True)
+class EpisodeRow:
+    """One finished episode as ``results.jsonl`` records it: what ran, and what happened."""
+
+    key: str  # names the episode within its run: suite/policy/gamma[/steps]/spec/task/init
+    experiments: list[str]  # the tables it counts in, e.g. ["destructive", "gamma"]
+    suite: str
+    task: int
+    task_id: str
+    init_state: int
+    perturbation: str  # the table's column label, e.g. "M2"
+    perturbation_spec: str  # what ran, e.g. "mask:p=0.2"
+    perturbation_params: dict[str, Any]
+    instruction_original: str
+    instruction: str  # what the policy read at the end of the episode
+    policy: str
+    training: str  # one of labels.TRAININGS
+    head: str
+    adapt_steps: int | None
+    gamma: float
+    method: str  # one of labels.METHODS (or the training's name for other policies)
+    flow_steps: int | None
+    seed: int  # the episode's own seed (see rollouts.episode)
+    success: bool
+    steps: int
+    wall_time: float
+    error: str | None  # set when the env or the policy raised; the episode then counts as a failure
+    unit: str  # the work unit that ran it
+
+    def to_json(self) -> str:
+        return json.dumps(dataclasses.asdict(self), sort_keys=True)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> EpisodeRow:
+        """A row read from JSON; a key the row does not have is an error naming it."""
+        names = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(data) - set(names))
+        missing = [n for n in names if n not in data]
+        if unknown or missing:
+            raise ValueError(f"not a result row: unknown keys {unknown}, missing keys {missing}")
+        data = {**data, "training": _OLD_TRAININGS.get(data["training"], data["training"])}
+        return cls(**data)
+
+
+def read_rows(path: str | Path) -> list[EpisodeRow]:
+    """Every complete row of ``path`` (none if it does not exist), first occurrence of each key."""
+    path = Path(path)
+    if not path.exists():
+        return []
+    rows, seen = [], set()
+    with path.open("rb") as f:
+        for line in f:
+            if not line.endswith(b"\n"):
+                break  # an interrupted write
+            try:
+                row = EpisodeRow.from_dict(json.loads(line))
+            except (json.JSONDecodeError, ValueError) as e:
+                raise ValueError(f"{path}: corrupt line {len(rows) + 1} ({e}): {line[:80]!r}") from e
+            if row.key not in seen:
+                seen.add(row.key)
+                rows.append(row)
+    return rows
+
+
+class ResultsLog:
+    """Appends rows to ``results.jsonl``, each flushed and fsynced before the call returns."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._drop_partial_tail()
+        self.keys = {r.key for r in read_rows(self.path)}
+        self._f = self.path.open("a", encoding="utf-8")
+
+    def _drop_partial_tail(self) -> None:
+        if not self.path.exists():
+            return
+        data = self.path.read_bytes()
+        end = data.rfind(b"\n") + 1
+        if end != len(data):
+            with self.path.open("r+b") as f:
+                f.truncate(end)
+
+    def write(self, rows: Iterable[EpisodeRow]) -> int:
+        """Append the rows whose key is new; returns how many were written."""
+        n = 0
+        for row in rows:
+            if row.key in self.keys:
+                continue
+            self._f.write(row.to_json() + "\n")
+            self.keys.add(row.key)
+            n += 1
+        self._f.flush()
+        os.fsync(self._f.fileno())
+        return n
+
+    def close(self) -> None:
+        self._f.close()
+
+    def __enter__(self) -> ResultsLog:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,103 @@
+"""Work units: episodes of one policy at one gamma (and flow step count), run as one lockstep batch.
+
+A :class:`PolicyEpisode` is an :class:`~rss_gym.evaluation.rollouts.Episode` run by a named policy
+at a gamma, under a table's column label; its ``key`` names all of that, so a resumed run knows
+which episodes are done. A unit's id seeds torch for its batch, so a unit re-run anywhere gives the
+rows it gave.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Iterable
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+from rss_gym.evaluation.labels import method_label
+from rss_gym.evaluation.rollouts import Episode
+from rss_gym.language.registry import parse_spec
+from rss_gym.language.rewrite_sources import GRAMMAR, rewrite_source, rewrite_table
+from rss_gym.tasks import tasks as get_tasks
+
+
+@dataclass(frozen=True)
+class PolicyEpisode:
+    """An episode as a run plans it: run by ``policy`` at ``gamma``, in the column ``label``."""
+
+    episode: Episode
+    label: str  # the table's column, e.g. "M2" for the spec "mask:p=0.2"
+    policy: str
+    gamma: float
+    flow_steps: int | None = None
+
+    @property
+    def key(self) -> str:
+        e = self.episode
+        fs = f"/steps{self.flow_steps}" if self.flow_steps else ""
+        return f"{e.suite}/{self.policy}/gamma{self.gamma:g}{fs}/{e.perturbation}/task{e.task}/init{e.init_state}"
+
+
+@dataclass(frozen=True)
+class Unit:
+    """Episodes of one policy at one gamma (and flow step count), run as one lockstep batch."""
+
+    id: str
+    source: str  # where the policy comes from, e.g. "ckpt:runs/quick/policies/all/base"
+    policy: str
+    training: str  # one of labels.TRAININGS
+    head: str
+    adapt_steps: int | None
+    gamma: float
+    flow_steps: int | None
+    episodes: tuple[PolicyEpisode, ...]
+    experiments: dict[str, tuple[str, ...]] = field(default_factory=dict)  # episode key -> experiments
+    rewrites: dict[str, dict] = field(default_factory=dict)  # rewrite tables its episodes draw on, by source
+
+    @property
+    def method(self) -> str:
+        return method_label(self.training, self.gamma)
+
+
+def chunked(prefix: str, episodes: list[PolicyEpisode], experiments: dict, batch: int, **fields: Any) -> list[Unit]:
+    """``episodes`` cut, in order, into units of at most ``batch`` with ids ``prefix/0``, ``prefix/1``, ..."""
+    units = []
+    for i in range(0, len(episodes), batch):
+        chunk = tuple(episodes[i : i + batch])
+        units.append(
+            Unit(
+                id=f"{prefix}/{i // batch}",
+                episodes=chunk,
+                experiments={e.key: experiments[e.key] for e in chunk},
+                **fields,
+            )
+        )
+    return units
+
+
+def table_rewrite(spec: str) -> dict | None:
+    """The ``rewrite`` step's parameters of a spec when it draws on a table (not the grammar)."""
+    params = dict(parse_spec(spec)).get("rewrite")
+    return params if params and params.get("source", GRAMMAR) != GRAMMAR else None
+
+
+def with_tables(unit: Unit, tables: dict[str, dict]) -> Unit:
+    """``unit`` carrying the rewrite tables its episodes draw on (and only those)."""
+    names = sorted({p["source"] for e in unit.episodes if (p := table_rewrite(e.episode.perturbation))})
+    return replace(unit, rewrites={n: tables[n] for n in names}) if names else unit
+
+
+def rewrite_tables(defined: dict[str, dict], episodes: Iterable[PolicyEpisode]) -> dict[str, dict]:
+    """The tables of the rewrite sources ``episodes`` draw on (not the grammar; ``defined``: the
+    config's sources by name), materialized now: before any episode runs, a missing instruction or
+    variant is an error naming it."""
+    needed: dict[str, dict[str, set]] = defaultdict(lambda: defaultdict(set))
+    for ep in episodes:
+        if params := table_rewrite(ep.episode.perturbation):
+            instruction = get_tasks(ep.episode.suite)[ep.episode.task].instruction
+            needed[params["source"]][instruction].add(params["variant"])
+    out = {}
+    for name, by_instruction in needed.items():
+        source = rewrite_source(name, defined.get(name))
+        variants = sorted({v for vs in by_instruction.values() for v in vs})
+        out[name] = rewrite_table(source, sorted(by_instruction), variants)
+    return out
