@@ -43,15 +43,6 @@ IMAGE_SIZE = (128, 128)
 TARGETS = {"gaussian": 1.15, "image": 1.03, "flow": 1.05}  # steered / floor at batch 1
 
 
-def median_time(fn, repeats: int) -> float:
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
-
-
 def interleaved(fns: dict, calls: int) -> dict[str, list[float]]:
     """{name: [seconds of its call in each round]}: ``calls`` rounds of one call of each function,
     in an order that turns from round to round, so that the load of the machine at a moment
