@@ -36,8 +36,8 @@ from rss_gym.benchmark.plots import plot_all
 from rss_gym.evaluation.labels import METHODS, REWRITE_VARIANTS, TRAININGS
 from rss_gym.evaluation.results import EpisodeRow, read_rows
 from rss_gym.language.registry import PERTURBATIONS, parse_spec
+from rss_gym.tasks import suites as all_suites
 
-SUITES = ("spatial", "object", "goal", "long")
 MAIN_EXPERIMENTS = {  # experiment: (table, subject)
     "destructive": ("Table 1", "destructive perturbations"),
     "obfuscated": ("Table 2", "obfuscated instructions"),
@@ -163,7 +163,7 @@ def _main_section(rows: list[EpisodeRow], meta: dict, experiment: str) -> list[s
     lines += _methods_table(selected, columns, column_of)
     if len(every) > len(selected):
         lines += [f"{len(every) - len(selected)} episodes of this experiment at other γ values are not shown.", ""]
-    suites = ordered((r.suite for r in selected), SUITES)
+    suites = ordered((r.suite for r in selected), all_suites())
     if len(suites) > 1:
         for suite in suites:
             lines += [f"### {title}: suite `{suite}`", ""]
