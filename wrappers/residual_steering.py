@@ -1,6 +1,6 @@
 """ResidualSteering (RAS): run a policy with the instruction and with the null instruction, combine.
 
-``out = null + gamma * (cond - null)``: gamma = 1 is the plain policy, gamma > 1 amplifies what
+``out = null + gamma * (cond - null)``: gamma = 1 is the unsteered policy, gamma > 1 amplifies what
 the instruction changes. For iterative samplers (flow matching, diffusion) the combination is
 applied to the velocity at every denoising step, both branches sharing x_t and the noise.
 

@@ -66,7 +66,7 @@ class SB3Steering:
         episode_start: np.ndarray | None = None,
         deterministic: bool = False,
     ) -> tuple[np.ndarray, tuple[np.ndarray, ...] | None]:
-        """The steered action for ``observation``, as ``model.predict`` gives the plain one."""
+        """The steered action for ``observation``, as ``model.predict`` gives the unsteered one."""
         if self.rule.is_identity():
             return self.model.predict(observation, state, episode_start, deterministic)
         p = self.policy

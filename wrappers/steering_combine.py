@@ -199,10 +199,10 @@ class Combination:
         self.gamma, self.formulation, self.rescale = gamma, formulation, rescale
         self.log_std, self.weight = log_std, weight
         self.identity = 1.0 if formulation == "null" else 0.0
-        self._plain = isinstance(gamma, float) and weight is None  # the same gamma for every leaf
+        self._uniform = isinstance(gamma, float) and weight is None  # the same gamma for every leaf
         #: w when the rule on a floating tensor is one ``lerp(null, cond, w)`` (a float gamma, no
         #: weight, no rescale), else None
-        self.lerp_weight = (gamma if formulation == "null" else 1.0 + gamma) if self._plain and rescale == 0 else None
+        self.lerp_weight = (gamma if formulation == "null" else 1.0 + gamma) if self._uniform and rescale == 0 else None
 
     def pair(self, cond: Any, null: Any) -> Any:
         """The steered output from the conditional and the null output."""
@@ -235,7 +235,7 @@ class Combination:
     def _lin(self, c: torch.Tensor, n: torch.Tensor | None, b: int | None, categorical=False, rescale=None):
         if b is not None:
             c, n = _halves(c, b)
-        g = self.gamma if self._plain else self._gamma_for(c, categorical)
+        g = self.gamma if self._uniform else self._gamma_for(c, categorical)
         return linear(c, n, g, self.formulation, self.rescale if rescale is None else rescale)
 
     def _walk(self, c: Any, n: Any, b: int | None) -> Any:

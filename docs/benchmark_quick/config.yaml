@@ -46,6 +46,7 @@ experiments:
     - M8
     - Simple
     - Swap
+    episodes_per_task: null
   obfuscated:
     suites:
     - goal
@@ -82,7 +83,7 @@ experiments:
     - 2.0
     - 3.0
     trainings:
-    - plain
+    - base
     - mcsi
     episodes_per_task: 1
   flow_steps: null

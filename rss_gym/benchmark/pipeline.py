@@ -38,15 +38,15 @@ from rss_gym.tasks import suite as get_suite
 def prepare_run(run_dir: Path, config: BenchmarkConfig, resume: bool) -> dict:
     """Create ``run_dir`` with its config and metadata, or check that a resumed run has the same config."""
     saved = run_dir / "config.yaml"
-    plain = config.to_dict()
+    as_dict = config.to_dict()
     if saved.exists():
         if not resume:
             raise FileExistsError(
                 f"{run_dir} holds a run already; pass --resume to finish it, or choose another --name"
             )
         old = yaml.safe_load(saved.read_text())
-        if old != plain:
-            diff = sorted(k for k in set(old) | set(plain) if old.get(k) != plain.get(k))
+        if old != as_dict:
+            diff = sorted(k for k in set(old) | set(as_dict) if old.get(k) != as_dict.get(k))
             raise ValueError(f"{run_dir} was started with another config (differs in {diff}); resume it with that one")
         return json.loads((run_dir / "run.json").read_text())
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -58,13 +58,13 @@ def prepare_run(run_dir: Path, config: BenchmarkConfig, resume: bool) -> dict:
         "gamma": config.eval.gamma,
         "columns": {k: list(e.perturbations) if (e := getattr(ex, k)) else [] for k in ("destructive", "obfuscated")},
         "perturbations": dict(PERTURBATION_LABELS),
-        "config": plain,
+        "config": as_dict,
         "versions": versions(),
         "command": sys.argv,
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
     atomic_json(run_dir / "run.json", meta)
-    atomic_text(saved, yaml.safe_dump(plain, sort_keys=False))  # written last: it marks the run as started
+    atomic_text(saved, yaml.safe_dump(as_dict, sort_keys=False))  # written last: it marks the run as started
     return meta
 
 

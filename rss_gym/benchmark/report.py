@@ -1,4 +1,4 @@
-"""The report of a benchmark run: ``report.md`` with the paper's tables, plain findings and links to the plots.
+"""The report of a benchmark run: ``report.md`` with the paper's tables, findings in words and links to the plots.
 
 :func:`render_report` turns the rows of ``results.jsonl`` and the metadata of ``run.json`` into markdown;
 :func:`write_report` reads a run directory, draws the plots and writes ``report.md``. Rates count an
