@@ -103,6 +103,7 @@ def evaluate(
     obs_mode: str = "state",
     image_size: int = 128,
     name: str = "policy",
+    progress: bool = False,
 ) -> list[EpisodeRow]:
     """Run ``act`` (batched observations -> (N, action_dim) actions) on the fixed initial states
     0..episodes_per_task-1 of ``tasks`` (default: all) under ``perturbation``; one row per episode.
@@ -110,7 +111,8 @@ def evaluate(
     The episodes are made and run as ``rss-gym eval`` and the benchmark make and run theirs (one
     seed per episode from its full spec, :func:`run_unit` on lockstep batches of ``num_envs``), so
     an episode here gives the row it gives there. ``act`` runs as it is: steer it yourself, e.g.
-    with ``ResidualSteering``. ``name`` is the policy's name in the rows' keys.
+    with ``ResidualSteering``. ``name`` is the policy's name in the rows' keys; ``progress``
+    shows a bar of the episodes done.
     """
     s = get_suite(suite)
     spec = format_spec(perturbation, perturbation_params or {})
@@ -126,8 +128,13 @@ def evaluate(
         head="", adapt_steps=None, gamma=1.0, flow_steps=None,
     )  # fmt: skip
     pool = EnvPool(obs_mode, image_size)
+    rows: list[EpisodeRow] = []
     try:
-        return [row for unit in units for row in run_unit(unit, act, pool)]
+        with tqdm(total=len(episodes), disable=not progress, desc="eval", unit="ep") as bar:
+            for unit in units:
+                rows += run_unit(unit, act, pool)
+                bar.update(len(unit.episodes))
+        return rows
     finally:
         pool.close()
 
