@@ -21,7 +21,7 @@ import torch
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from rss_gym.wrappers.sb3_steering import SB3Steering
-from rss_gym.wrappers.steering_combine import SteeringOutput, SteeringRule, batch_size, split
+from rss_gym.wrappers.steering_combine import SteeringOutput, SteeringRule, batch_size, null_batch, split
 
 __all__ = ["ResidualSteering", "SteeringOutput"]
 
@@ -385,15 +385,7 @@ class ResidualSteering:
                 if isinstance(instruction, tuple)
                 else [self.null] * len(instruction)
             )
-        null = torch.as_tensor(self.null)
-        inst = torch.as_tensor(instruction)
-        if null.shape == inst.shape:
-            return null.to(inst)
-        if null.shape != inst.shape[1:]:
-            raise ValueError(
-                f"null of shape {tuple(null.shape)} does not fit instructions of shape {tuple(inst.shape)}"
-            )
-        return null.to(inst).expand_as(inst)
+        return null_batch(self.null, torch.as_tensor(instruction))
 
     @staticmethod
     def _cat(cond: Any, null: Any) -> Any:

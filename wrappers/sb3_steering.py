@@ -23,7 +23,7 @@ from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
 from torch import nn
 
-from rss_gym.wrappers.steering_combine import SteeringRule, split
+from rss_gym.wrappers.steering_combine import SteeringRule, null_batch, split
 
 
 class SB3Steering:
@@ -126,13 +126,7 @@ class SB3Steering:
         if not isinstance(obs, Mapping) or key not in obs:
             raise ValueError(f"SB3 steering needs Dict observations with an {key!r} entry")
         instruction = obs[key]
-        null = self.null.to(instruction)
-        if null.shape != instruction.shape:  # one null for every sample
-            if null.shape != instruction.shape[1:]:
-                raise ValueError(
-                    f"null of shape {tuple(null.shape)} does not fit instructions of shape {tuple(instruction.shape)}"
-                )
-            null = null.expand_as(instruction)
+        null = null_batch(self.null, instruction)
         if not self.batched:
             return lambda fn: (fn(obs), fn({**obs, key: null}))
         doubled = {k: torch.cat([v, null if k == key else v]) for k, v in obs.items()}

@@ -65,6 +65,19 @@ class SteeringOutput:
         return cls(cond, null, guided, delta_norm(cond, null))
 
 
+def null_batch(null: Any, instruction: torch.Tensor) -> torch.Tensor:
+    """A tensor null instruction (token ids or an embedding) as a batch like ``instruction``:
+    as it is when it already is one, else broadcast over the batch."""
+    null = torch.as_tensor(null).to(instruction)
+    if null.shape == instruction.shape:
+        return null
+    if null.shape != instruction.shape[1:]:
+        raise ValueError(
+            f"null of shape {tuple(null.shape)} does not fit instructions of shape {tuple(instruction.shape)}"
+        )
+    return null.expand_as(instruction)
+
+
 def delta_norm(cond: Any, null: Any) -> torch.Tensor | None:
     """||cond - null|| per sample, of the outputs' first floating tensors (None without one)."""
     c, n = first_tensor(cond), first_tensor(null)
@@ -159,10 +172,9 @@ class SteeringRule:
         needs both branches, to weigh each sample."""
         weight = None
         if self.adaptive is not None and cond is not None:
-            c = first_tensor(cond)
-            if c is not None:
-                d = (c - first_tensor(null)).flatten(1).norm(dim=1)
-                ratio = d / c.flatten(1).norm(dim=1).clamp(min=1e-8)
+            d = delta_norm(cond, null)
+            if d is not None:
+                ratio = d / first_tensor(cond).flatten(1).norm(dim=1).clamp(min=1e-8)
                 weight = (ratio / self.adaptive).clamp(0.0, 1.0)
         if weight is None and (gamma is None or gamma is self._gamma):
             return self._combination
@@ -291,9 +303,7 @@ def _halves(x: torch.Tensor, b: int) -> tuple[torch.Tensor, torch.Tensor]:
 
 
 def _first(x: torch.Tensor, b: int) -> torch.Tensor:
-    if x.dim() == 0 or x.shape[0] != 2 * b:
-        raise TypeError(f"output of shape {tuple(x.shape)} has no batch of {2 * b}")
-    return x[:b]
+    return _halves(x, b)[0]
 
 
 def rebuilt(dist: Distribution, batch_shape: torch.Size, **params: Any) -> Distribution:

@@ -14,11 +14,9 @@ from rss_gym.evaluation.execution import execute
 from rss_gym.evaluation.labels import OBFUSCATED_LABELS, rewrite_spec
 from rss_gym.evaluation.policy_source import load_actor
 from rss_gym.evaluation.results import ResultsLog
-from rss_gym.evaluation.rollouts import episode
-from rss_gym.evaluation.units import PolicyEpisode, Unit, chunked, rewrite_tables, with_tables
+from rss_gym.evaluation.units import Unit, cell_episodes, chunked, rewrite_tables, with_tables
 from rss_gym.language.rewrite_sources import GRAMMAR
 from rss_gym.tasks import suite as get_suite
-from rss_gym.tasks import tasks as get_tasks
 
 
 @dataclass(frozen=True)
@@ -56,24 +54,26 @@ class EvalRun:
             for g in self.gammas:
                 eps, experiments = [], {}
                 for label in self.labels:
-                    spec = rewrite_spec(label, source_name)
                     obfuscated = label in OBFUSCATED_LABELS
-                    for t in get_tasks(s.name):
-                        for k in range(self.episodes_per_task):
-                            ep = PolicyEpisode(
-                                episode(s.name, t.index, k, spec, self.seed),
-                                label,
-                                self.name,
-                                float(g),
-                                self.flow_steps,
-                            )
-                            ex = []
-                            if g in (1.0, main):
-                                ex.append("obfuscated" if obfuscated else "destructive")
-                            if len(steered) > 1 and not obfuscated:
-                                ex.append("gamma")
-                            eps.append(ep)
-                            experiments[ep.key] = tuple(ex)
+                    ex = []
+                    if g in (1.0, main):
+                        ex.append("obfuscated" if obfuscated else "destructive")
+                    if len(steered) > 1 and not obfuscated:
+                        ex.append("gamma")
+                    spec = rewrite_spec(label, source_name)
+                    cell = cell_episodes(
+                        s.name,
+                        label,
+                        spec,
+                        self.name,
+                        float(g),
+                        self.episodes_per_task,
+                        self.seed,
+                        None,
+                        self.flow_steps,
+                    )
+                    eps += cell
+                    experiments.update({ep.key: tuple(ex) for ep in cell})
                 units += chunked(
                     f"{s.name}/{self.name}/gamma{g:g}",
                     eps,

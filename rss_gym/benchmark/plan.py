@@ -14,8 +14,7 @@ from dataclasses import dataclass
 
 from rss_gym.benchmark.config import BenchmarkConfig
 from rss_gym.evaluation.labels import DESTRUCTIVE_LABELS, method_label, rewrite_spec
-from rss_gym.evaluation.rollouts import episode
-from rss_gym.evaluation.units import PolicyEpisode, Unit, chunked, rewrite_tables, with_tables
+from rss_gym.evaluation.units import PolicyEpisode, Unit, cell_episodes, chunked, rewrite_tables, with_tables
 from rss_gym.language.rewrite_sources import GRAMMAR
 from rss_gym.tasks import suite as get_suite
 from rss_gym.tasks import tasks as get_tasks
@@ -106,17 +105,12 @@ def build_units(config: BenchmarkConfig, policy_dir: str) -> list[Unit]:
     wanted: dict[PolicyEpisode, set[str]] = defaultdict(set)
 
     def add(experiment, suite, labels, policies, episodes, tasks=None, flow_steps=None, source=GRAMMAR):
-        s = get_suite(suite)
-        task_ids = [t.index for t in get_tasks(s.name)] if tasks is None else tasks
         episodes = eps_default if episodes is None else episodes
         for label in labels:
             spec = rewrite_spec(label, source)
             for policy, g in policies:
-                for t in task_ids:
-                    for k in range(episodes):
-                        wanted[PolicyEpisode(episode(s.name, t, k, spec, seed), label, policy, g, flow_steps)].add(
-                            experiment
-                        )
+                for ep in cell_episodes(suite, label, spec, policy, g, episodes, seed, tasks, flow_steps):
+                    wanted[ep].add(experiment)
 
     for name in ("destructive", "obfuscated"):
         if e := getattr(ex, name):

@@ -24,8 +24,8 @@ from tqdm import tqdm
 from rss_gym.evaluation.labels import PERTURBATION_LABELS
 from rss_gym.evaluation.policy_source import load_actor
 from rss_gym.evaluation.results import EpisodeRow, ResultsLog
-from rss_gym.evaluation.rollouts import ActFn, EnvPool, EpisodeResult, episode, run_episodes
-from rss_gym.evaluation.units import PolicyEpisode, Unit, chunked
+from rss_gym.evaluation.rollouts import ActFn, EnvPool, EpisodeResult, run_episodes
+from rss_gym.evaluation.units import PolicyEpisode, Unit, cell_episodes, chunked
 from rss_gym.language.registry import format_spec, parse_spec
 from rss_gym.tasks import suite as get_suite
 
@@ -117,12 +117,8 @@ def evaluate(
     s = get_suite(suite)
     spec = format_spec(perturbation, perturbation_params or {})
     label = next((k for k, v in PERTURBATION_LABELS.items() if v == spec), spec)
-    task_ids = list(range(len(s.tasks))) if tasks is None else list(tasks)
-    episodes = [
-        PolicyEpisode(episode(s.name, t, k, spec, seed), label, name, 1.0)
-        for t in task_ids
-        for k in range(episodes_per_task)
-    ]
+    tasks = None if tasks is None else list(tasks)
+    episodes = cell_episodes(s.name, label, spec, name, 1.0, episodes_per_task, seed, tasks)
     units = chunked(
         f"{s.name}/{name}/gamma1", episodes, {e.key: () for e in episodes}, num_envs, source="", policy=name, training="base",
         head="", adapt_steps=None, gamma=1.0, flow_steps=None,

@@ -14,9 +14,10 @@ from dataclasses import dataclass, field, replace
 from typing import Any
 
 from rss_gym.evaluation.labels import method_label
-from rss_gym.evaluation.rollouts import Episode
+from rss_gym.evaluation.rollouts import Episode, episode
 from rss_gym.language.registry import parse_spec
 from rss_gym.language.rewrite_sources import GRAMMAR, rewrite_source, rewrite_table
+from rss_gym.tasks import suite as get_suite
 from rss_gym.tasks import tasks as get_tasks
 
 
@@ -56,6 +57,28 @@ class Unit:
     @property
     def method(self) -> str:
         return method_label(self.training, self.gamma)
+
+
+def cell_episodes(
+    suite: str,
+    label: str,
+    spec: str,
+    policy: str,
+    gamma: float,
+    episodes_per_task: int,
+    seed: int,
+    tasks: list[int] | None = None,
+    flow_steps: int | None = None,
+) -> list[PolicyEpisode]:
+    """The episodes of one table cell, in order: initial states 0..episodes_per_task-1 of every task
+    of ``suite`` (or of ``tasks``) under the perturbation ``spec``, run by ``policy`` at ``gamma``."""
+    s = get_suite(suite)
+    task_ids = [t.index for t in get_tasks(s.name)] if tasks is None else tasks
+    return [
+        PolicyEpisode(episode(s.name, t, k, spec, seed), label, policy, gamma, flow_steps)
+        for t in task_ids
+        for k in range(episodes_per_task)
+    ]
 
 
 def chunked(prefix: str, episodes: list[PolicyEpisode], experiments: dict, batch: int, **fields: Any) -> list[Unit]:
