@@ -1,0 +1,39 @@
+"""A digest of a run's rows, to check that a change leaves them as they were.
+
+    python benchmarks/rows_digest.py runs/quick/results.jsonl [other/results.jsonl ...]
+
+Prints, per file, the number of rows and a SHA-256 over them: rows sorted by key, each as sorted
+JSON, with ``wall_time`` (a measurement, not a result) left out. Rows are read as ``read_rows``
+reads them, so a file from before the unsteered training was named ``base`` (``plain``) digests
+like a new one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import hashlib
+import json
+
+from rss_gym.evaluation.results import read_rows
+
+
+def digest(path: str) -> tuple[int, str]:
+    rows = sorted(read_rows(path), key=lambda r: r.key)
+    h = hashlib.sha256()
+    for row in rows:
+        fields = {k: v for k, v in dataclasses.asdict(row).items() if k != "wall_time"}
+        h.update((json.dumps(fields, sort_keys=True) + "\n").encode())
+    return len(rows), h.hexdigest()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("paths", nargs="+")
+    for path in parser.parse_args().paths:
+        n, hexdigest = digest(path)
+        print(f"{hexdigest}  {n} rows  {path}")
+
+
+if __name__ == "__main__":
+    main()
