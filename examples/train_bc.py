@@ -4,6 +4,7 @@ without ResidualSteering. A single readable file, CleanRL-style: the arguments a
     python examples/train_bc.py --suite all --steps 8000            # one policy for the four suites
     python examples/train_bc.py --suite goal --head flow --mcsi-k 4 --batch-size 256
     python examples/train_bc.py --suite goal --obs-mode pixels --image-size 64   # through the CNN
+    python examples/train_bc.py --suite all --dagger-rounds 2 --dagger-episodes 10  # then DAgger
 
 ``--suite`` is a suite, a comma-separated list or ``all``: one policy is trained on the
 demonstrations of all of them (the Tabletop suites share one state layout) and evaluated on
@@ -30,6 +31,7 @@ from rss_gym.demos import DemoDataset, collect_demos, env_args  # noqa: E402
 from rss_gym.envs.tabletop.env import state_slots  # noqa: E402
 from rss_gym.evaluation import evaluate  # noqa: E402
 from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, save_policy, train_bc  # noqa: E402
+from rss_gym.policies.dagger import DaggerConfig, dagger  # noqa: E402
 from rss_gym.wrappers import ResidualSteering  # noqa: E402
 
 OBS_MODES = ("state", "pixels", "state+pixels")
@@ -56,7 +58,15 @@ class Args:
     gamma: float = 1.5  # steering coefficient for the steered evaluation
     eval_episodes: int = 5  # per task
     perturbation: str = "origin"
+    # DAgger after BC: rounds of rolling the policy out, labelling its states with the expert's
+    # action and training on demos + labelled rollouts (0: none); see rss_gym.policies.dagger.
+    dagger_rounds: int = 0
+    dagger_episodes: int = 10  # rollouts per task and round
+    dagger_steps: int = 2000  # training steps per round
+    dagger_mode: str = "finetune"  # finetune | retrain
+    dagger_beta: float = 0.0  # probability of executing the expert's action in round 1 (halved each round)
     seed: int = 0
+    threads: int = 0  # torch threads (0: one per core)
     out: str = ""  # default: runs/bc/<suite>_<head>[_mcsi<k>]
 
 
@@ -81,7 +91,7 @@ def suites_of(text: str) -> list[str]:
 
 def main(args: Args) -> dict:
     torch.manual_seed(args.seed)
-    torch.set_num_threads(max(1, os.cpu_count() or 1))
+    torch.set_num_threads(args.threads or max(1, os.cpu_count() or 1))
     if args.obs_mode not in OBS_MODES:
         raise SystemExit(f"unknown --obs-mode {args.obs_mode!r}; valid: {list(OBS_MODES)}")
     pixels = "pixels" in args.obs_mode
@@ -140,8 +150,19 @@ def main(args: Args) -> dict:
     )
     start = time.perf_counter()
     policy, history = train_bc(policy, DemoDataset(paths, obs_keys=policy.obs_keys, action_horizon=horizon), cfg)
+    dagger_history = []
+    if args.dagger_rounds:
+        dcfg = DaggerConfig(
+            rounds=args.dagger_rounds,
+            episodes_per_task=args.dagger_episodes,
+            steps=args.dagger_steps,
+            mode=args.dagger_mode,
+            beta=args.dagger_beta,
+        )
+        policy, dagger_history, _ = dagger(policy, paths, out / "dagger", dcfg, cfg)
     train_seconds = time.perf_counter() - start
-    save_policy(policy, out, {"train": asdict(cfg), "demos": [str(p) for p in paths], "history": history})
+    meta = {"train": asdict(cfg), "demos": [str(p) for p in paths], "history": history, "dagger": dagger_history}
+    save_policy(policy, out, meta)
     results = {}
     for name, model in (("base", policy), (f"steered_gamma{args.gamma}", ResidualSteering(policy, gamma=args.gamma))):
         for suite in suites:
@@ -160,6 +181,7 @@ def main(args: Args) -> dict:
         "args": asdict(args),
         "train_seconds": train_seconds,
         "final_loss": history[-1]["loss"],
+        "dagger": dagger_history,
         "success": results,
     }
     (out / "results.json").write_text(json.dumps(summary, indent=2))

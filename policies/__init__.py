@@ -2,6 +2,7 @@
 
 from rss_gym.policies.base import HEADS, LanguagePolicy, PolicyConfig, as_batch
 from rss_gym.policies.checkpoint import build_policy, load_policy, save_policy
+from rss_gym.policies.dagger import DaggerConfig, dagger
 from rss_gym.policies.flow import FlowPolicy
 from rss_gym.policies.gaussian import GaussianPolicy
 from rss_gym.policies.tokens import TokenPolicy
@@ -21,7 +22,9 @@ __all__ = [
     "TokenPolicy",
     "TrainConfig",
     "as_batch",
+    "DaggerConfig",
     "build_policy",
+    "dagger",
     "load_policy",
     "save_policy",
     "train_bc",

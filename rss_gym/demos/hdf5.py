@@ -6,7 +6,9 @@ names it), ``actions`` (the expert's noise-free commands, the labels to clone),
 ``executed_actions`` (with the expert's exploration noise: what the env received), ``rewards``,
 ``dones`` and ``states`` (the flattened simulator state before each step, which
 ``env.unwrapped.set_state`` restores); its attributes: ``num_samples``, the instruction, task id
-and index, initial state and suite. ``data`` holds ``total``, ``env_args`` (JSON, robomimic's
+and index, initial state, suite, ``success`` and ``relabelled``: true for a policy's rollout
+labelled by the expert (DAgger; ``executed_actions`` are then the policy's, ``actions`` the
+expert's, and ``relabelled_by`` holds JSON of how it was run: beta, round). ``data`` holds ``total``, ``env_args`` (JSON, robomimic's
 ``env_name`` / ``type`` / ``env_kwargs`` plus ours), LIBERO's ``problem_info`` (JSON with
 ``language_instruction``) and, for the Tabletop suites, ``state_layout`` (JSON: each state
 field's [start, stop)). ``mask/train`` and ``mask/heldout`` list the demos of each task split
@@ -42,6 +44,8 @@ class Demo:
     actions: np.ndarray
     rewards: np.ndarray
     dones: np.ndarray
+    relabelled: bool = False  # a policy's rollout labelled by the expert (DAgger)
+    success: bool = True  # whether the episode succeeded (every expert demonstration does)
 
 
 ROBOMIMIC_GYM_TYPE = 2  # robomimic.envs.env_base.EnvType.GYM_TYPE
@@ -99,7 +103,13 @@ def write_demos(
                     task_index=run.job.task,
                     init_state=run.job.init_state,
                     suite=run.job.suite,
+                    success=run.success,
+                    relabelled=run.relabelled is not None,
                 )
+                if (
+                    run.relabelled is not None
+                ):  # a DAgger rollout: the labels are the expert's, the actions the policy's
+                    g.attrs["relabelled_by"] = json.dumps({"source": "dagger", **run.relabelled})
                 masks[split].append(name)
                 instructions.setdefault(run.instruction, None)
                 total += len(run.actions)
@@ -152,6 +162,8 @@ def read_demos(path: str | Path, split: str | None = None, obs_keys: tuple[str, 
                     actions=g["actions"][()],
                     rewards=g["rewards"][()],
                     dones=g["dones"][()],
+                    relabelled=bool(g.attrs.get("relabelled", False)),
+                    success=bool(g.attrs.get("success", True)),
                 )
             )
     return demos

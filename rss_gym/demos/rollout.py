@@ -53,6 +53,9 @@ class DemoRun:
     frames: list[np.ndarray] = field(default_factory=list)
     next_obs: dict[str, np.ndarray] = field(default_factory=dict)  # the observation after each step
     states: np.ndarray | None = None  # the simulator state before each step (envs with get_state)
+    # A policy's rollout relabelled by the expert (DAgger), with what it was run with (beta,
+    # round, ...); None for an expert demonstration.
+    relabelled: dict | None = None
 
 
 def task_count(env_id: str) -> int:

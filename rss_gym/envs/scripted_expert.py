@@ -1,4 +1,4 @@
-"""The base of the envs' scripted experts: a seeded ``reset`` and DART-style motion noise."""
+"""The base of the envs' scripted experts: DART-style motion noise with a seeded generator."""
 
 from __future__ import annotations
 
@@ -6,10 +6,11 @@ import numpy as np
 
 
 class ScriptedExpert:
-    """What every scripted expert shares: a seeded ``reset`` and DART-style motion noise.
+    """What every scripted expert shares: DART-style motion noise, reseeded by ``reset(seed)``.
 
-    Subclasses implement ``restart()`` (start the task over) and ``act(obs)``, ending it with
-    ``return self.noisy(action)``. An env offers its expert by ``make_expert(noise, seed)``.
+    Subclasses implement ``act(obs)`` as a function of the env's current state (no memory of
+    earlier steps, so any state can be labelled), ending it with ``return self.noisy(action)``;
+    ``clean_action`` is then the label. An env offers its expert by ``make_expert(noise, seed)``.
     """
 
     def __init__(self, noise: float = 0.0, seed: int | None = None):
@@ -18,12 +19,9 @@ class ScriptedExpert:
         self.reset()
 
     def reset(self, seed: int | None = None) -> None:
+        """Reseed the noise (the expert keeps no other state between steps)."""
         if seed is not None:
             self.rng = np.random.default_rng(seed)
-        self.restart()
-
-    def restart(self) -> None:
-        """Start the task over."""
 
     def noisy(self, action: np.ndarray) -> np.ndarray:
         """The action to send: Gaussian noise of scale ``noise`` on the three motion dimensions.

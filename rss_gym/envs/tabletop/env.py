@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from rss_gym.envs.skills import holds
 from rss_gym.envs.tabletop import conditions
 from rss_gym.envs.tabletop.expert import TabletopExpert
 from rss_gym.envs.tabletop.layout import Layout, sample_layout
@@ -174,6 +175,12 @@ class TabletopEnv(gym.Env):
         self._light_geom = {n: name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{n}:light") for n in self._cap_body}
         self._grip_site = name2id(m, mujoco.mjtObj.mjOBJ_SITE, "robot0:grip")
         self._gripper_body = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot0:gripper_link")
+        self._finger_bodies = tuple(
+            name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"robot0:{s}_gripper_finger_link") for s in "lr"
+        )
+        self._finger_dofs = [
+            m.jnt_dofadr[name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"robot0:{s}_gripper_finger_joint")] for s in "lr"
+        ]
         self._finger_qpos = [
             m.jnt_qposadr[name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"robot0:{s}_gripper_finger_joint")] for s in "lr"
         ]
@@ -210,6 +217,30 @@ class TabletopEnv(gym.Env):
 
     def finger_width(self) -> float:
         return float(self.data.qpos[self._finger_qpos[0]] + self.data.qpos[self._finger_qpos[1]])
+
+    def grip_displacement(self) -> np.ndarray:
+        """How far the hand moved in the last step (m; the state's velocity times the step's duration)."""
+        return self.grip_pos() - self._prev_grip
+
+    def holds(self, name: str) -> bool:
+        """Whether the object ``name`` sits in the hand: both fingers touch it."""
+        return holds(self.model, self.data, self._finger_bodies, self._body[name])
+
+    def finger_speed(self) -> float:
+        """How fast the fingers close or open (m/s, the sum over both)."""
+        return float(abs(self.data.qvel[self._finger_dofs].sum()))
+
+    def clearance(self, radius: float = 0.1, margin: float = 0.03) -> float:
+        """The height that clears every object standing within ``radius`` of the hand in xy (the
+        highest top there, plus ``margin``); the table's height plus ``margin`` when none does."""
+        grip, top = self.grip_pos(), TABLE_TOP
+        for name in self.layout.xy if self.layout else ():
+            p, spec = self.pos(name), object_spec(name)
+            if np.linalg.norm(p[:2] - grip[:2]) < radius + spec.half_extent:
+                top = max(
+                    top, p[2] - spec.rest_height + spec.top_height if spec.graspable else TABLE_TOP + spec.top_height
+                )
+        return top + margin
 
     def zone_xy(self, name: str) -> np.ndarray:
         return np.asarray(self.suite.zones[name])

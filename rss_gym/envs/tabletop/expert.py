@@ -1,4 +1,10 @@
-"""Scripted experts for the Tabletop suites: closed-loop skills over privileged simulator state."""
+"""Scripted experts for the Tabletop suites: closed-loop skills over privileged simulator state.
+
+Each skill's action is a function of the current simulator state alone (see
+:mod:`rss_gym.envs.skills`): which step of the task is next comes from the task's conditions, and
+the phase of the step from where the hand, the gripper and the objects are. The expert can
+therefore label any state, including those a learning policy reaches (DAgger).
+"""
 
 from __future__ import annotations
 
@@ -7,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from rss_gym.envs.scripted_expert import ScriptedExpert
-from rss_gym.envs.skills import CLOSE, HOLD, OPEN, PushSkill, move
+from rss_gym.envs.skills import CLOSE, HOVER, OPEN, SETTLED, PushSkill, move, reach_and_grasp, travel
 from rss_gym.envs.tabletop import conditions
 from rss_gym.envs.tabletop.scene import TABLE_TOP, object_spec
 
@@ -16,6 +22,7 @@ if TYPE_CHECKING:
 
 LIFT_Z = TABLE_TOP + 0.2
 SAFE_Z = TABLE_TOP + 0.09
+CARRY_TOLERANCE = 0.01  # xy distance (m) from above the destination within which the hand lowers
 
 
 class _PickPlace:
@@ -23,8 +30,8 @@ class _PickPlace:
 
     def __init__(self, env: TabletopEnv, obj: str, dest: str):
         self.env, self.obj, self.dest = env, obj, dest
-        self.phase, self.count = "approach", 0
         spec, dspec = object_spec(obj), object_spec(dest)
+        self.rest = spec.rest_height
         self.release_above = spec.rest_height + (dspec.top_height if dspec.graspable else 0.006) + 0.012
         if dspec.kind == "plate":
             self.release_above = spec.rest_height + dspec.top_height + 0.012
@@ -32,73 +39,49 @@ class _PickPlace:
     def act(self) -> np.ndarray:
         e = self.env
         grip, obj, dest = e.grip_pos(), e.pos(self.obj), e.pos(self.dest)
-        if self.phase == "approach":
-            # The hand opens only once it is close: far away its state says nothing of the task,
-            # and a task-independent gripper command there keeps demonstrations unambiguous.
-            target = obj + [0.0, 0.0, 0.08]
-            near = np.linalg.norm((target - grip)[:2])
-            if near < 0.008 and abs(target[2] - grip[2]) < 0.02 and e.finger_width() > 0.08:
-                self.phase = "descend"
-            return move(grip, target, OPEN if near < 0.05 else HOLD)
-        if self.phase == "descend":
-            if np.linalg.norm((obj - grip)[:2]) > 0.02:
-                self.phase = "approach"
-            elif abs(obj[2] - grip[2]) < 0.008:
-                self.phase, self.count = "grasp", 0
-            return move(grip, obj, OPEN)
-        if self.phase == "grasp":
-            self.count += 1
-            if self.count >= 4:
-                self.phase = "lift"
-            return move(grip, obj, CLOSE)
-        if np.linalg.norm(obj - grip) > 0.04 and self.phase in ("lift", "carry", "lower"):
-            self.phase = "approach"  # dropped it: start over
-            return move(grip, grip + [0.0, 0.0, 0.05], OPEN)
-        if self.phase == "lift":
-            target = np.array([grip[0], grip[1], LIFT_Z])
-            if grip[2] > LIFT_Z - 0.02:
-                self.phase = "carry"
-            return move(grip, target, CLOSE)
-        held = grip - obj  # where the object sits in the hand; aim the object, not the hand
-        if self.phase == "carry":
-            target = np.array([dest[0] + held[0], dest[1] + held[1], LIFT_Z])
-            if np.linalg.norm((target - grip)[:2]) < 0.006:
-                self.phase, self.count = "lower", 0
-            return move(grip, target, CLOSE)
-        if self.phase == "lower":
-            # Aim a little below the release height, so that the switch to letting go comes in one
-            # decisive step rather than at the end of a slow approach (clearer for cloning).
-            self.count += 1
-            goal_z = dest[2] + self.release_above
-            target = np.array([dest[0] + held[0], dest[1] + held[1], goal_z - 0.012 + held[2]])
-            if obj[2] - goal_z < 0.006 or self.count > 25:
-                self.phase, self.count = "release", 0
-            return move(grip, target, CLOSE)
-        if self.phase == "release":
-            self.count += 1
-            if self.count >= 3:
-                self.phase = "retreat"
+        goal_z = dest[2] + self.release_above
+        # In the hand: the fingers touch it and have closed (or it is off its resting place already).
+        lifted = obj[2] > TABLE_TOP + self.rest + 0.01
+        touching = e.holds(self.obj)
+        if touching and (lifted or e.finger_speed() < SETTLED):
+            held = grip - obj  # where the object sits in the hand; aim the object, not the hand
+            target_xy = dest[:2] + held[:2]
+            off = np.linalg.norm(target_xy - grip[:2])
+            if off > CARRY_TOLERANCE:  # lift, then carry over the destination at lift height
+                if grip[2] < LIFT_Z - 0.02 and off > 2 * CARRY_TOLERANCE:
+                    return move(grip, np.array([grip[0], grip[1], LIFT_Z]), CLOSE)
+                return move(grip, np.array([*target_xy, LIFT_Z]), CLOSE)
+            # Over it: lower to a little below the release height, so that letting go comes in one
+            # decisive step rather than at the end of a slow approach (clearer for cloning); let go
+            # there, or where the object stops going down (it rests on something).
+            stalled = e.grip_displacement()[2] > -0.001 and obj[2] - goal_z < 0.03
+            if obj[2] - goal_z < 0.006 or stalled:
+                return move(grip, grip, OPEN)
+            return move(grip, np.array([*target_xy, goal_z - 0.012 + held[2]]), CLOSE)
+        # Not in the hand. Set down at the destination with the hand still closed round it: open.
+        at_dest = np.linalg.norm(obj[:2] - dest[:2]) < 0.03 and obj[2] - goal_z < 0.006
+        if at_dest and not conditions.is_released(e, self.obj):
             return move(grip, grip, OPEN)
-        return move(grip, np.array([grip[0], grip[1], LIFT_Z]), OPEN)  # retreat
+        stalled = e.grip_displacement()[2] > -0.001
+        return reach_and_grasp(grip, obj, e.finger_width(), touching, e.clearance(), stalled)
 
 
 class _Press:
     """Press a button from above with the closed gripper."""
 
     def __init__(self, env: TabletopEnv, button: str):
-        self.env, self.button, self.phase = env, button, "approach"
+        self.env, self.button = env, button
 
     def act(self) -> np.ndarray:
         e = self.env
         grip, cap = e.grip_pos(), e.pos(self.button)
         if e.button_on(self.button):
             return move(grip, np.array([grip[0], grip[1], LIFT_Z]), CLOSE)
-        if self.phase == "approach":
-            target = cap + [0.0, 0.0, 0.08]
-            if np.linalg.norm((target - grip)[:2]) < 0.008 and abs(target[2] - grip[2]) < 0.02:
-                self.phase = "press"
-            return move(grip, target, CLOSE)
-        return move(grip, cap + [0.0, 0.0, -0.03], CLOSE, gain=0.6)
+        xy = np.linalg.norm((cap - grip)[:2])
+        hover = cap + [0.0, 0.0, HOVER]
+        if (xy < 0.008 and abs(hover[2] - grip[2]) < 0.02) or (xy < 0.02 and grip[2] < hover[2] - 0.02):
+            return move(grip, cap + [0.0, 0.0, -0.03], CLOSE, gain=0.6)
+        return travel(grip, hover, CLOSE, e.clearance())
 
 
 class _Push:
@@ -111,25 +94,24 @@ class _Push:
 
     def act(self) -> np.ndarray:
         e = self.env
-        return self.skill.act(e.grip_pos(), e.pos(self.obj), e.zone_xy(self.zone))
+        return self.skill.act(e.grip_pos(), e.pos(self.obj), e.zone_xy(self.zone), e.clearance())
 
 
 class TabletopExpert(ScriptedExpert):
-    """A scripted expert for a Tabletop env: ``reset()``, then ``act(obs) -> action`` each step.
+    """A scripted expert for a Tabletop env: ``act(obs) -> action`` each step.
 
     It reads the simulator state of the env it was made for (as LIBERO's and Meta-World's
-    scripted policies do), works through the task's steps in order, and adds Gaussian action
-    noise of scale ``noise`` to the motion for diverse demonstrations.
+    scripted policies do) and keeps no memory of its own: the next step of the task is the first
+    whose condition does not hold, and the skill's phase is read from the state, so any state
+    (a restored one, or one a learner reached) gets the same action. ``noise`` adds Gaussian
+    action noise of that scale to the motion, for diverse demonstrations.
     """
 
     def __init__(self, env: TabletopEnv, noise: float = 0.0, seed: int | None = None):
         self.env = env
         super().__init__(noise, seed)
 
-    def restart(self) -> None:
-        self._step_index, self._skill, self._retreating = -1, None, False
-
-    def _make_skill(self, verb: str, b):
+    def _skill(self, verb: str, b):
         if verb in ("put", "pick_place", "stack"):
             return _PickPlace(self.env, b.object, b.destination)
         if verb == "push":
@@ -140,19 +122,9 @@ class TabletopExpert(ScriptedExpert):
 
     def act(self, obs=None) -> np.ndarray:
         steps = self.env.bound_steps()
-        todo = [i for i, (s, b) in enumerate(steps) if not conditions.step_done(self.env, s.verb, b)]
-        if not todo:
+        todo = [(s, b) for s, b in steps if not conditions.step_done(self.env, s.verb, b)]
+        if not todo:  # all done: keep still (no noise)
             self.clean_action = np.array([0.0, 0.0, 0.0, OPEN], dtype=np.float32)
             return self.clean_action.copy()
-        i = todo[0]
-        if i != self._step_index:
-            # Between steps, first lift the hand (as it is: opening it could knock things) clear of what the last step left behind.
-            self._retreating = self._step_index >= 0
-            self._step_index, self._skill = i, self._make_skill(steps[i][0].verb, steps[i][1])
-        grip = self.env.grip_pos()
-        if self._retreating and grip[2] < LIFT_Z - 0.02:
-            action = move(grip, np.array([grip[0], grip[1], LIFT_Z]), HOLD)
-        else:
-            self._retreating = False
-            action = self._skill.act()
-        return self.noisy(action)
+        step, binding = todo[0]
+        return self.noisy(self._skill(step.verb, binding).act())
