@@ -17,7 +17,9 @@ from rss_gym.benchmark import EvalRun, load_config, run_benchmark, run_eval
 from rss_gym.benchmark.report import write_report
 from rss_gym.demos import collect_demos
 from rss_gym.demos.lerobot import export_lerobot
+from rss_gym.demos.relabel import collect_relabelled
 from rss_gym.demos.rollout import DemoJob, run_demo, run_many
+from rss_gym.evaluation.policy_source import load_actor
 from rss_gym.expert_success import expert_success, success_table
 from rss_gym.language import PERTURBATIONS, SimilarityFilter, make_teacher
 from rss_gym.language import perturb as apply
@@ -98,13 +100,47 @@ def main(debug: bool) -> None:
 @click.option("--wrist-camera", is_flag=True, help="pixel modes: also the eye-in-hand image")
 @click.option("--seed", default=0, show_default=True, type=int)
 @click.option("--workers", default=None, type=COUNT, help="processes (default: one per core)")
+@click.option(
+    "--policy",
+    "policy_source",
+    default=None,
+    help="DAgger: roll this policy out (a checkpoint, sb3:FILE.zip or module:function) and label its states with the expert",
+)
+@click.option(
+    "--beta", default=0.0, show_default=True, type=float, help="with --policy: chance of the expert's action per step"
+)
 def collect(
-    suite_name, env_id, episodes_per_task, out, tasks, noise, obs_mode, image_size, wrist_camera, seed, workers
+    suite_name,
+    env_id,
+    episodes_per_task,
+    out,
+    tasks,
+    noise,
+    obs_mode,
+    image_size,
+    wrist_camera,
+    seed,
+    workers,
+    policy_source,
+    beta,
 ) -> None:
-    """Collect scripted-expert demonstrations into a robomimic-layout HDF5 file."""
+    """Collect scripted-expert demonstrations into a robomimic-layout HDF5 file.
+
+    With --policy, collect a policy's own rollouts instead (from initial states of their own), every
+    state labelled with the expert's action: DAgger's data, marked as relabelled in the file."""
 
     if (suite_name is None) == (env_id is None):
         raise click.UsageError("give --suite or --env")
+    if policy_source is not None:
+        if env_id is not None:
+            raise click.UsageError("--policy rolls out on a Tabletop --suite (its expert labels any state)")
+        act = load_actor(policy_source).act_fn()
+        summary = collect_relabelled(
+            act, suite_name, out, episodes_per_task, tasks, beta, seed, obs_mode=obs_mode, image_size=image_size
+        )
+        click.echo(json.dumps(summary))
+        click.echo(f"wrote {summary['rollouts']} relabelled rollouts to {out}")
+        return
     summary = collect_demos(
         suite_name,
         out,

@@ -1,5 +1,7 @@
 """DAgger: policy rollouts relabelled by the (memoryless) expert, aggregated and trained on."""
 
+import json
+
 import gymnasium as gym
 import h5py
 import numpy as np
@@ -103,3 +105,53 @@ def test_dagger_improves_a_weak_policy(demos, tmp_path):
     )
     assert [h["round"] for h in history] == [1, 2, 3]
     assert success(improved) >= weak + 0.3, (weak, history)
+
+
+def test_the_benchmark_runs_dagger_after_bc_and_reports_it(tmp_path):
+    from rss_gym.benchmark import load_config, run_benchmark
+
+    dagger_cfg = {"rounds": 1, "episodes_per_task": 1, "steps": 5, "mode": "finetune", "beta": 0.5, "beta_decay": 0.5}
+    config = load_config(
+        seed=0,
+        suites=["goal"],
+        demos={"episodes_per_task": 1, "cache": None},
+        train={"steps": 10, "mcsi_k": 2, "mcsi_batch_size": 32, "batch_size": 32},
+        policy={"hidden": 32},
+        eval={"episodes_per_task": 1, "batch": 10},
+        dagger=dagger_cfg,
+        experiments={
+            "destructive": {"suites": ["goal"], "perturbations": ["Origin"]},
+            "obfuscated": None,
+            "teacher": None,
+            "gamma": None,
+        },
+        videos=None,
+        workers=1,
+    )
+    report = run_benchmark(config, tmp_path / "run", progress=False, log=lambda m: None)
+    for name in ("base", "mcsi"):
+        saved = json.loads((tmp_path / "run" / "policies" / "all" / name / "config.json").read_text())
+        assert [h["round"] for h in saved["dagger"]] == [1]
+        rollouts = read_demos(tmp_path / "run" / "dagger" / name / "goal_round0.hdf5")
+        assert len(rollouts) == 10 and all(d.relabelled for d in rollouts)
+    assert (tmp_path / "run" / "plots" / "dagger_rounds.png").exists()
+    assert "1 DAgger round(s) of 1 policy rollouts per task" in report.read_text()
+
+
+def test_rss_gym_collect_with_a_policy_writes_relabelled_rollouts(demos, tmp_path):
+    from click.testing import CliRunner
+
+    from rss_gym.cli import main
+    from rss_gym.policies import save_policy
+
+    save_policy(_weak_policy(demos, steps=20), tmp_path / "weak")
+    out = tmp_path / "dagger.hdf5"
+    args = ["collect", "--suite", "goal", "--tasks", "0,7", "--episodes-per-task", "2", "--out", str(out)]
+    result = CliRunner().invoke(main, [*args, "--policy", str(tmp_path / "weak"), "--beta", "0.2"])
+    assert result.exit_code == 0, result.output
+    assert "wrote 4 relabelled rollouts" in result.output
+    rollouts = read_demos(out)
+    assert [d.task_index for d in rollouts] == [0, 0, 7, 7] and all(d.relabelled for d in rollouts)
+    with h5py.File(out) as f:
+        assert json.loads(f["data/demo_0"].attrs["relabelled_by"])["beta"] == 0.2
+        assert f["data/demo_0"].attrs["init_state"] == 2000

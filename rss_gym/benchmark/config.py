@@ -21,6 +21,7 @@ import yaml
 from rss_gym.evaluation.labels import METHODS, OBFUSCATED_LABELS, REWRITE_VARIANTS, TRAININGS, perturbation_spec
 from rss_gym.language.rewrite_sources import rewrite_source, rewrite_table
 from rss_gym.policies.base import HEADS, NULLS, TEXT_ENCODERS
+from rss_gym.policies.dagger import DaggerConfig
 from rss_gym.tasks import suite, tasks
 
 PRESETS = ("quick", "full")
@@ -62,6 +63,18 @@ class Train:
     mcsi_draws: int
     mcsi_batch_size: int
     cond_dropout: float
+
+
+@dataclass(frozen=True)
+class Dagger:
+    """DAgger rounds after each shared policy's BC training (see ``rss_gym.policies.dagger``)."""
+
+    rounds: int
+    episodes_per_task: int  # policy rollouts per task and round, labelled by the expert
+    steps: int  # fine-tuning steps per round
+    mode: str  # finetune | retrain
+    beta: float  # probability of executing the expert's action in round 1 (times beta_decay each round)
+    beta_decay: float
 
 
 @dataclass(frozen=True)
@@ -156,6 +169,7 @@ class BenchmarkConfig:
     policy: Policy
     train: Train
     eval: Eval
+    dagger: Dagger | None = None  # None: behaviour cloning on the demonstrations only
     rewrites: dict[str, Any] = field(default_factory=dict)  # rewrite sources by name (see rewrite_sources)
     experiments: Experiments | None = None
     videos: Videos | None = None
@@ -278,6 +292,12 @@ def validate(config: BenchmarkConfig) -> None:
     ):
         if value not in valid:
             raise ValueError(f"unknown policy.{key} {value!r}; valid: {list(valid)}")
+    if config.dagger is not None:
+        d = config.dagger
+        try:
+            DaggerConfig(d.rounds, d.episodes_per_task, d.beta, d.beta_decay, d.mode, d.steps)
+        except ValueError as e:
+            raise ValueError(f"config key 'dagger': {e}") from None
     if config.eval.gamma <= 1.0:
         raise ValueError(f"eval.gamma must be > 1 (1 is no steering), got {config.eval.gamma}")
     for key in ("episodes_per_task", "batch"):

@@ -18,7 +18,7 @@ import torch
 import yaml
 
 from rss_gym.benchmark.config import BenchmarkConfig
-from rss_gym.benchmark.plan import PolicyJob, build_units, find_job, policy_jobs
+from rss_gym.benchmark.plan import SHARED, PolicyJob, build_units, find_job, policy_jobs
 from rss_gym.benchmark.report import write_report
 from rss_gym.benchmark.run_files import atomic_json, atomic_text, versions
 from rss_gym.benchmark.videos import side_by_side
@@ -32,6 +32,7 @@ from rss_gym.evaluation.results import EpisodeRow, ResultsLog, read_rows
 from rss_gym.evaluation.rollouts import episode
 from rss_gym.language.rewrite_sources import GRAMMAR, rewrite_source, source_teacher
 from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, load_policy, save_policy, train_bc
+from rss_gym.policies.dagger import DaggerConfig, dagger
 from rss_gym.tasks import suite as get_suite
 
 
@@ -124,12 +125,21 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: Be
         teacher = source_teacher(rewrite_source(job.teacher, config.rewrites.get(job.teacher)))
     start = time.perf_counter()
     policy, history = train_bc(policy, data, cfg, teacher=teacher, progress=progress)
+    dagger_history = []
+    if config.dagger is not None and job.suite == SHARED:
+        # DAgger after BC: the policy's own rollouts, labelled by the expert, in the run's dagger/<name>/
+        d = config.dagger
+        rounds = DaggerConfig(d.rounds, d.episodes_per_task, d.beta, d.beta_decay, d.mode, d.steps)
+        policy, dagger_history, _ = dagger(
+            policy, demos, policy_dir.parent / "dagger" / job.name, rounds, cfg, teacher, progress, log=lambda m: None
+        )
     meta = {
         "job": asdict(job),
         "train": asdict(cfg),
         "demos": [str(d) for d in demos],
         "seconds": time.perf_counter() - start,
         "history": history,
+        "dagger": dagger_history,
     }
     meta["final_loss"] = history[-1]["loss"]
     return save_policy(policy, out, meta)

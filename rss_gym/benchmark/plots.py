@@ -29,13 +29,18 @@ DPI = 100
 
 
 def plot_all(
-    rows: Sequence[EpisodeRow], meta: dict, out_dir: str | Path, histories: dict[str, list[dict]] | None = None
+    rows: Sequence[EpisodeRow],
+    meta: dict,
+    out_dir: str | Path,
+    histories: dict[str, list[dict]] | None = None,
+    dagger_histories: dict[str, list[dict]] | None = None,
 ) -> list[Path]:
-    """Draw every plot the rows (and the policies' training ``histories``) have data for into
-    ``out_dir``; returns the paths written."""
+    """Draw every plot the rows (and the policies' training and DAgger ``histories``) have data
+    for into ``out_dir``; returns the paths written."""
     out_dir = Path(out_dir)
     rows = list(rows)
     paths = _training_curves(histories or {}, out_dir)
+    paths += _dagger_curves(dagger_histories or {}, out_dir)
     for experiment in ("destructive", "obfuscated"):
         paths += _perturbation_bars(rows, meta, experiment, out_dir)
     paths += _gamma_curves(rows, meta, out_dir)
@@ -75,6 +80,24 @@ def _training_curves(histories: dict[str, list[dict]], out_dir: Path) -> list[Pa
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return [_save(figure, out_dir / "training_loss.png")]
+
+
+def _dagger_curves(histories: dict[str, list[dict]], out_dir: Path) -> list[Path]:
+    """Each DAgger-trained policy's rollout success against the round (before that round's training)."""
+    if not histories:
+        return []
+    figure, ax = _figure()
+    for name, history in sorted(histories.items()):
+        rounds = [h["round"] for h in history]
+        ax.plot(rounds, [100 * h["rollout_success"] for h in history], marker="o", label=f"{name}, pooled")
+        for suite in history[0]["rollout_success_by_suite"]:
+            values = [100 * h["rollout_success_by_suite"][suite] for h in history]
+            ax.plot(rounds, values, ls="--", alpha=0.6, label=f"{name}, {suite}")
+    ax.set_xlabel("DAgger round (rollouts of the policy trained before it)")
+    ax.set_xticks(sorted({h["round"] for hs in histories.values() for h in hs}))
+    _success_axis(ax, "DAgger: the policy's rollout success (Origin) by round")
+    ax.legend(fontsize=7, ncol=2)
+    return [_save(figure, out_dir / "dagger_rounds.png")]
 
 
 def _percent(tallies: Sequence[Tally]) -> tuple[list[float], list[list[float]]]:

@@ -29,6 +29,12 @@ train:
   mcsi_batch_size: 1024    # MCSI: samples per step (x draws rows: here as many samples and rows as BC)
   cond_dropout: 0.1        # instruction replaced by the null one, so the policy learns the null branch
 
+# DAgger after each shared policy's BC training: roll the policy out from initial states of its
+# own (2000 on: no demonstration's, no evaluation's), label every state it visits with the
+# expert's action, add those rollouts to the demonstrations and go on training; null: off.
+#   dagger: {rounds: 2, episodes_per_task: 10, steps: 2000, mode: finetune, beta: 0.0, beta_decay: 0.5}
+dagger: null
+
 eval:
   episodes_per_task: 5     # fixed initial states 0..n-1 of every task, per cell (Table 1: 2,000 per method)
   gamma: 1.5               # the steering coefficient of +RAS and +RAS & MCSI

@@ -469,6 +469,7 @@ def _header(rows: list[EpisodeRow], meta: dict, plots: Sequence[str | Path], vid
         f"- Seed: {meta.get('seed', 'not recorded')}",
         f"- Main steering coefficient: γ = {format_gamma(main_gamma(rows, meta))}",
         f"- Null instruction: {_null_text(meta)}",
+        f"- Training: {_training_text(meta)}",
         f"- Episodes: {episodes}",
         f"- Total wall time, summed over episodes: {wall:.1f} s ({datetime.timedelta(seconds=round(wall))})",
         f"- Versions: {version_text}",
@@ -485,6 +486,23 @@ NULL_CONVENTIONS = {
     "null (as the paper's released code sends ' ' against a null of ''), so +RAS can move Blank",
     "empty": "the empty string; Blank sends it too, so +RAS under Blank is the base policy by construction",
 }
+
+
+def _training_text(meta: dict) -> str:
+    config = meta.get("config") or {}
+    demos, train, d = config.get("demos") or {}, config.get("train") or {}, config.get("dagger")
+    if not demos:
+        return "not recorded"
+    text = (
+        f"behaviour cloning on {demos['episodes_per_task']} expert demonstrations per task, {train.get('steps')} steps"
+    )
+    if d:
+        text += (
+            f"; then {d['rounds']} DAgger round(s) of {d['episodes_per_task']} policy rollouts per task labelled by "
+            f"the expert, {d['steps']} {'fine-tuning' if d['mode'] == 'finetune' else 'retraining'} steps each "
+            f"(beta {d['beta']:g})"
+        )
+    return text
 
 
 def _null_text(meta: dict) -> str:
@@ -531,12 +549,15 @@ def write_report(run_dir: str | Path) -> Path:
         raise ValueError(f"{results} holds no episodes yet: nothing to report")
     meta_path = run_dir / "run.json"
     meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
-    histories = {}
+    histories, dagger_histories = {}, {}
     for config in sorted((run_dir / "policies").glob("*/*/config.json")):
-        history = json.loads(config.read_text()).get("history")
-        if history:
-            histories[f"{config.parent.parent.name}/{config.parent.name}"] = history
-    plots = [p.relative_to(run_dir) for p in plot_all(rows, meta, run_dir / "plots", histories)]
+        saved = json.loads(config.read_text())
+        name = f"{config.parent.parent.name}/{config.parent.name}"
+        if saved.get("history"):
+            histories[name] = saved["history"]
+        if saved.get("dagger"):
+            dagger_histories[name] = saved["dagger"]
+    plots = [p.relative_to(run_dir) for p in plot_all(rows, meta, run_dir / "plots", histories, dagger_histories)]
     videos = sorted(p.relative_to(run_dir) for p in (run_dir / "videos").glob("*.mp4"))
     path = run_dir / "report.md"
     path.write_text(render_report(rows, meta, plots, videos), encoding="utf-8")

@@ -13,13 +13,16 @@ from __future__ import annotations
 import zlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
+from rss_gym.demos.hdf5 import write_demos
 from rss_gym.demos.rollout import DemoJob, DemoRun
+from rss_gym.envs.tabletop.env import state_layout
 from rss_gym.expert import expert
 from rss_gym.tasks import suite as get_suite
 
@@ -136,3 +139,36 @@ def relabelled_rollouts(
         for env in pool:
             env.close()
     return runs  # type: ignore[return-value]
+
+
+def collect_relabelled(
+    act: ActFn,
+    suite: str,
+    out: str | Path,
+    episodes_per_task: int = 10,
+    tasks: Sequence[int] | None = None,
+    beta: float = 0.0,
+    seed: int = 0,
+    first_init_state: int = DAGGER_INIT_OFFSET,
+    obs_mode: str = "state",
+    image_size: int = 128,
+    num_envs: int = 10,
+    progress: bool = True,
+) -> dict:
+    """Roll ``act`` out ``episodes_per_task`` times per task of ``suite`` (from fixed initial states
+    ``first_init_state`` on), label every visited state with the expert's action and write the
+    runs to ``out`` (robomimic layout, marked relabelled), ready to train on beside the
+    demonstrations. Returns a summary dict."""
+    s = get_suite(suite)
+    task_ids = [t.index for t in s.tasks] if tasks is None else list(tasks)
+    jobs = [Rollout(s.name, t, first_init_state + k, beta, seed) for t in task_ids for k in range(episodes_per_task)]
+    runs = relabelled_rollouts(act, jobs, num_envs, obs_mode, image_size, progress=progress)
+    env_args = {"suite": s.name, "env_id": s.env_id, "noise": 0.0, "obs_mode": obs_mode, "image_size": image_size}
+    env_args["dagger"] = {"beta": beta, "episodes_per_task": episodes_per_task, "seed": seed}
+    n = write_demos(out, runs, env_args, state_layout() if "state" in obs_mode else None)
+    return {
+        "path": str(out),
+        "rollouts": n,
+        "policy_success": float(np.mean([r.success for r in runs])),
+        "states_labelled": sum(r.length for r in runs),
+    }
