@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from safetensors.torch import load_file, save_file
 
+from rss_gym.atomic_files import atomic_path
 from rss_gym.policies.base import LanguagePolicy, PolicyConfig
 from rss_gym.policies.flow import FlowPolicy
 from rss_gym.policies.gaussian import GaussianPolicy
@@ -25,14 +24,8 @@ def build_policy(config: PolicyConfig) -> LanguagePolicy:
 
 
 def _atomic(path: Path, write) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_path(path) as tmp:
+        write(str(tmp))
 
 
 def save_policy(policy: LanguagePolicy, directory: str | Path, metadata: dict[str, Any] | None = None) -> Path:

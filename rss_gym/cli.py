@@ -13,11 +13,13 @@ import click
 import gymnasium as gym
 
 from rss_gym import __version__
+from rss_gym.atomic_files import atomic_text, refuse_existing
 from rss_gym.benchmark import EvalRun, load_config, run_benchmark, run_eval
 from rss_gym.benchmark.report import write_report
 from rss_gym.demos import collect_demos
 from rss_gym.demos.lerobot import export_lerobot
 from rss_gym.demos.rollout import DemoJob, run_demo, run_many
+from rss_gym.evaluation.results import EpisodeRow, read_rows
 from rss_gym.expert_success import expert_success, success_table
 from rss_gym.language import PERTURBATIONS, SimilarityFilter, make_teacher
 from rss_gym.language import perturb as apply
@@ -43,7 +45,11 @@ class _Commands(click.Group):
         except Exception as e:  # noqa: BLE001 - every error is reported, none swallowed
             if ctx.params.get("debug") or os.environ.get("RSS_GYM_DEBUG"):
                 raise
-            kind = "" if isinstance(e, (ValueError, FileNotFoundError, KeyError)) else f"{type(e).__name__}: "
+            kind = (
+                ""
+                if isinstance(e, (ValueError, FileNotFoundError, FileExistsError, KeyError))
+                else f"{type(e).__name__}: "
+            )
             message = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
             click.echo(f"error: {kind}{message}", err=True)
             click.echo("(rerun with --debug for the traceback)", err=True)
@@ -53,8 +59,8 @@ class _Commands(click.Group):
 class _List(click.ParamType):
     """A comma-separated list, each item converted by ``cast``: ``1,1.5,2``."""
 
-    def __init__(self, cast=str, item: str = "text"):
-        self.cast, self.item, self.name = cast, item, f"comma-separated {item}s"
+    def __init__(self, cast=str, item: str = "text", items: str | None = None):
+        self.cast, self.item, self.name = cast, item, f"comma-separated {items or item + 's'}"
 
     def convert(self, value, param, ctx):
         if isinstance(value, list):
@@ -73,6 +79,16 @@ class _List(click.ParamType):
 
 
 COUNT = click.IntRange(min=1)
+OVERWRITE = click.option("--overwrite", is_flag=True, help="replace this command's own earlier output at the path")
+
+
+def _suite_outputs(out: str, names: list[str]) -> list[Path]:
+    """The HDF5 file of each suite ``collect`` writes: ``out`` itself for one suite, else
+    ``<out stem>_<suite><suffix>`` beside it."""
+    path = Path(out)
+    if len(names) == 1:
+        return [path]
+    return [path.with_name(f"{path.stem}_{name}{path.suffix or '.hdf5'}") for name in names]
 
 
 @click.group(cls=_Commands)
@@ -83,14 +99,23 @@ def main(debug: bool) -> None:
 
 
 @main.command()
-@click.option("--suite", "suite_name", default=None, help="spatial, object, goal or long")
 @click.option(
-    "--env", "env_id", default=None, help="instead of --suite: another rss-gym env, e.g. rss_gym/MetaWorldMT10Lang-v0"
+    "--suites",
+    "--suite",
+    "suite_names",
+    default=None,
+    help="comma-separated suites or 'all' (several: one file per suite, OUT's name + _<suite>)",
+)
+@click.option(
+    "--env", "env_id", default=None, help="instead of --suites: another rss-gym env, e.g. rss_gym/MetaWorldMT10Lang-v0"
 )
 @click.option("--episodes-per-task", default=50, show_default=True, type=COUNT)
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="HDF5 file to write")
 @click.option(
-    "--tasks", default=None, type=_List(int, "task index"), help="comma-separated task indices (default: all)"
+    "--tasks",
+    default=None,
+    type=_List(int, "task index", "task indices"),
+    help="comma-separated task indices (default: all)",
 )
 @click.option("--noise", default=0.1, show_default=True, type=float, help="expert action noise")
 @click.option("--obs-mode", default="state", show_default=True, type=click.Choice(["state", "pixels", "state+pixels"]))
@@ -98,38 +123,51 @@ def main(debug: bool) -> None:
 @click.option("--wrist-camera", is_flag=True, help="pixel modes: also the eye-in-hand image")
 @click.option("--seed", default=0, show_default=True, type=int)
 @click.option("--workers", default=None, type=COUNT, help="processes (default: one per core)")
+@OVERWRITE
 def collect(
-    suite_name, env_id, episodes_per_task, out, tasks, noise, obs_mode, image_size, wrist_camera, seed, workers
-) -> None:
+    suite_names, env_id, episodes_per_task, out, tasks, noise, obs_mode, image_size, wrist_camera, seed, workers,
+    overwrite,
+) -> None:  # fmt: skip
     """Collect scripted-expert demonstrations into a robomimic-layout HDF5 file."""
 
-    if (suite_name is None) == (env_id is None):
-        raise click.UsageError("give --suite or --env")
-    summary = collect_demos(
-        suite_name,
-        out,
-        episodes_per_task,
-        tasks,
-        noise,
-        seed,
-        obs_mode,
-        image_size,
-        workers,
-        env_id=env_id,
-        wrist_camera=wrist_camera,
-    )
-    click.echo(json.dumps(summary))
-    click.echo(f"wrote {summary['demos']} demos to {out}")
+    if (suite_names is None) == (env_id is None):
+        raise click.UsageError("give --suites or --env")
+    names = [None] if env_id is not None else _suites(suite_names)
+    paths = [Path(out)] if env_id is not None else _suite_outputs(out, names)
+    for path in paths:  # before any episode runs
+        refuse_existing(path, overwrite)
+    for name, path in zip(names, paths, strict=True):
+        summary = collect_demos(
+            name,
+            path,
+            episodes_per_task,
+            tasks,
+            noise,
+            seed,
+            obs_mode,
+            image_size,
+            workers,
+            env_id=env_id,
+            wrist_camera=wrist_camera,
+        )
+        click.echo(json.dumps(summary))
+        click.echo(f"wrote {summary['demos']} demos to {path}")
 
 
 @main.command("export-lerobot")
 @click.argument("demos", type=click.Path(exists=True, dir_okay=False))
-@click.option("--out", required=True, type=click.Path(file_okay=False), help="the dataset's root (replaced)")
+@click.option(
+    "--out",
+    required=True,
+    type=click.Path(file_okay=False),
+    help="the dataset's root (only meta/, data/, videos/ written)",
+)
 @click.option("--fps", default=25, show_default=True, type=COUNT, help="frames per second (the envs' 25 Hz)")
-def export_lerobot_(demos, out, fps) -> None:
+@OVERWRITE
+def export_lerobot_(demos, out, fps, overwrite) -> None:
     """Write a demonstration file (from `collect`) as a LeRobotDataset (format v3.0)."""
 
-    summary = export_lerobot(demos, out, fps=fps)
+    summary = export_lerobot(demos, out, fps=fps, overwrite=overwrite)
     click.echo(json.dumps(summary))
     click.echo(f"wrote a LeRobotDataset to {out}: LeRobotDataset('<any id>', root='{out}')")
 
@@ -142,16 +180,18 @@ def export_lerobot_(demos, out, fps) -> None:
 )
 @click.option("--out", default=None, type=click.Path(dir_okay=False), help="also write the table here")
 @click.option("--workers", default=None, type=COUNT)
-def experts(suite_names, episodes, env_ids, out, workers) -> None:
+@OVERWRITE
+def experts(suite_names, episodes, env_ids, out, workers, overwrite) -> None:
     """Measure each scripted expert's success per task and print a markdown table."""
 
+    if out:
+        refuse_existing(out, overwrite)
     suites = [] if env_ids and suite_names == "all" else _suites(suite_names)
     rows = expert_success(suites, episodes, workers=workers, env_ids=env_ids)
     table = success_table(rows)
     click.echo(table)
     if out:
-        Path(out).parent.mkdir(parents=True, exist_ok=True)
-        Path(out).write_text(table + "\n")
+        atomic_text(out, table + "\n")
         click.echo(f"wrote {out}")
     worst = min(r.rate for r in rows)
     click.echo(f"lowest task success: {100 * worst:.0f}%")
@@ -163,10 +203,13 @@ def experts(suite_names, episodes, env_ids, out, workers) -> None:
 @click.option("--tasks-per-suite", default=3, show_default=True, type=COUNT)
 @click.option("--size", default=384, show_default=True, type=COUNT, help="video frame size (pixels)")
 @click.option("--workers", default=None, type=COUNT)
-def demo(out, suite_names, tasks_per_suite, size, workers) -> None:
-    """Run each suite's expert on a few tasks; write one captioned video per suite."""
+@OVERWRITE
+def demo(out, suite_names, tasks_per_suite, size, workers, overwrite) -> None:
+    """Run each suite's expert on a few tasks; write one captioned video per suite (OUT/<suite>.mp4)."""
 
     names = _suites(suite_names)
+    for name in names:
+        refuse_existing(Path(out) / f"{name}.mp4", overwrite)
     jobs = []
     for name in names:
         n = len(suite(name).tasks)
@@ -256,9 +299,13 @@ def perturb(text, all_, names, params, suite_name, seed, markdown) -> None:
 @click.option("--base-url", default=None, help="http teacher: e.g. http://127.0.0.1:8000/v1")
 @click.option("--model", default=None, help="http teacher: the model name")
 @click.option("--min-similarity", default=None, type=float, help="drop paraphrases under this MiniLM similarity")
-def paraphrase(suite_name, teacher_name, k, variant, out, seed, path, base_url, model, min_similarity) -> None:
+@OVERWRITE
+def paraphrase(
+    suite_name, teacher_name, k, variant, out, seed, path, base_url, model, min_similarity, overwrite
+) -> None:
     """Write the paraphrase neighbourhood of each task of a suite to a JSON file."""
 
+    refuse_existing(out, overwrite)
     kwargs = {"file": {"path": path}, "http": {"base_url": base_url, "model": model}}.get(teacher_name, {})
     teacher = make_teacher(teacher_name, **kwargs)
     if min_similarity is not None:
@@ -267,10 +314,7 @@ def paraphrase(suite_name, teacher_name, k, variant, out, seed, path, base_url, 
         t.instruction: teacher.paraphrases(t.instruction, k, seed=seed, variant=variant, intent=t.intent)
         for t in tasks(suite_name)
     }
-    Path(out).parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(out).with_suffix(".tmp")
-    tmp.write_text(json.dumps(table, indent=2) + "\n")
-    tmp.replace(out)
+    atomic_text(out, json.dumps(table, indent=2) + "\n")
     click.echo(f"wrote {len(table)} neighbourhoods of {k} {variant} rewrites from {teacher!r} to {out}")
 
 
@@ -336,10 +380,15 @@ def benchmark(preset, config_path, name, runs, resume, backend, address, workers
 @click.option("--rewrites-key-env", default="OPENAI_API_KEY", show_default=True, help="env var of its API key")
 @click.option("--seed", default=0, show_default=True, type=int)
 @click.option("--batch", default=10, show_default=True, type=COUNT, help="episodes in lockstep per policy call")
-@click.option("--resume", is_flag=True)
+@click.option(
+    "--resume",
+    is_flag=True,
+    help="finish an interrupted run in OUT (same arguments as its run.json), repeating nothing",
+)
+@OVERWRITE
 @click.option("--backend", default="local", show_default=True, type=click.Choice(["local", "ray"]))
-@click.option("--address", default=None)
-@click.option("--workers", default=None, type=COUNT)
+@click.option("--address", default=None, help="Ray cluster address (default: start a local one)")
+@click.option("--workers", default=None, type=COUNT, help="local processes (default: one per core)")
 def eval_(
     source,
     suite_names,
@@ -354,6 +403,7 @@ def eval_(
     seed,
     batch,
     resume,
+    overwrite,
     backend,
     address,
     workers,
@@ -372,12 +422,38 @@ def eval_(
         flow_steps,
         rewrites=_rewrite_source(rewrites, rewrites_model, rewrites_key_env),
     )
-    try:
-        summary, report = run_eval(run, out, resume=resume, backend=backend, workers=workers, address=address)
-    except FileExistsError as e:
-        raise click.UsageError(str(e)) from None
-    click.echo(json.dumps(summary))
+    summary, report = run_eval(
+        run, out, resume=resume, backend=backend, workers=workers, address=address, overwrite=overwrite
+    )
+    rows = read_rows(Path(out) / "results.jsonl")
+    for line in eval_summary(rows, summary):
+        click.echo(line)
     click.echo(f"report: {report}")
+
+
+def eval_summary(rows: list[EpisodeRow], summary: dict) -> list[str]:
+    """The console lines of an evaluation: success per perturbation and gamma, errors, time."""
+    cells: dict[tuple[str, float], list[EpisodeRow]] = {}
+    for r in rows:
+        cells.setdefault((r.perturbation, r.gamma), []).append(r)
+    gammas = sorted({g for _, g in cells})
+    labels = list(dict.fromkeys(r.perturbation for r in rows))
+    width = max([len("perturbation"), *map(len, labels)])
+    lines = [f"{'perturbation':<{width}}  " + "  ".join(f"{'gamma ' + format(g, 'g'):>13}" for g in gammas)]
+    for label in labels:
+        parts = []
+        for g in gammas:
+            cell = cells.get((label, g), [])
+            ok = sum(r.success for r in cell)
+            parts.append(f"{f'{100 * ok / len(cell):.0f}% ({ok}/{len(cell)})' if cell else '-':>13}")
+        lines.append(f"{label:<{width}}  " + "  ".join(parts))
+    errors = sum(r.error is not None for r in rows)
+    lines.append(
+        f"{len(rows)} episodes, {errors} ended in an error"
+        + (" (counted as failures; see the report's Errors)" if errors else "")
+        + f"; this session ran {summary['episodes']} in {summary['units']} units, {summary['seconds']:.1f} s"
+    )
+    return lines
 
 
 def _rewrite_source(value: str | None, model: str | None, key_env: str) -> tuple[str, dict | None] | None:
@@ -405,9 +481,11 @@ def _rewrite_source(value: str | None, model: str | None, key_env: str) -> tuple
 
 @main.command()
 @click.argument("run_dir", type=click.Path(exists=True, file_okay=False))
-def report(run_dir) -> None:
+@OVERWRITE
+def report(run_dir, overwrite) -> None:
     """Rebuild RUN_DIR/report.md and its plots from RUN_DIR/results.jsonl."""
 
+    refuse_existing(Path(run_dir) / "report.md", overwrite)
     click.echo(f"wrote {write_report(run_dir)}")
 
 

@@ -280,9 +280,7 @@ def validate(config: BenchmarkConfig) -> None:
             raise ValueError(f"unknown policy.{key} {value!r}; valid: {list(valid)}")
     if config.eval.gamma <= 1.0:
         raise ValueError(f"eval.gamma must be > 1 (1 is no steering), got {config.eval.gamma}")
-    for key in ("episodes_per_task", "batch"):
-        if getattr(config.eval, key) < 1:
-            raise ValueError(f"eval.{key} must be >= 1, got {getattr(config.eval, key)}")
+    _check_counts(config)
     ex = config.experiments or Experiments(None, None, None, None, None, None, None)
     for name in ("destructive", "obfuscated"):
         if e := getattr(ex, name):
@@ -310,6 +308,24 @@ def validate(config: BenchmarkConfig) -> None:
         raise ValueError(f"suite {ex.ood.suite!r} holds out no task for the OOD experiment")
     if config.workers is not None and config.workers < 1:
         raise ValueError(f"workers must be >= 1 or null, got {config.workers}")
+
+
+ZERO_ALLOWED = ("seed", "mcsi_draws", "count", "adapt_steps")  # 0 means something: all K, no videos, no adaptation
+
+
+def _check_counts(node: Any, where: str = "") -> None:
+    """Every whole number of the config that counts something is >= 1 (as the CLI's counts are)."""
+    for f in dataclasses.fields(node):
+        value, key = getattr(node, f.name), where + f.name
+        if dataclasses.is_dataclass(value):
+            _check_counts(value, key + ".")
+        elif f.name in ZERO_ALLOWED or f.name == "workers":  # workers: None or >= 1, checked below
+            continue
+        else:
+            items = value if isinstance(value, list) else [value]
+            for item in items:
+                if isinstance(item, int) and not isinstance(item, bool) and item < 1:
+                    raise ValueError(f"config key {key!r} must be >= 1 (a count), got {value!r}")
 
 
 def _validate_sources(

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,8 +43,9 @@ class EvalRun:
 
     def units(self) -> list[Unit]:
         """The run's episodes as lockstep units. They land in the report's tables by their labels:
-        Table 1's columns under "destructive", R0-R4 under "obfuscated", and every gamma under
-        "gamma" when more than one steered gamma is given."""
+        Table 1's columns under "destructive" and R0-R4 under "obfuscated" (unsteered and at the
+        first steered gamma), and every cell under "gamma" when more than one steered gamma is
+        given, so that every episode run is in a table."""
         source_name = GRAMMAR if self.rewrites is None else self.rewrites[0]
         defined = {} if self.rewrites is None or self.rewrites[1] is None else {source_name: self.rewrites[1]}
         steered = [g for g in self.gammas if g != 1.0]
@@ -58,7 +60,7 @@ class EvalRun:
                     ex = []
                     if g in (1.0, main):
                         ex.append("obfuscated" if obfuscated else "destructive")
-                    if len(steered) > 1 and not obfuscated:
+                    if len(steered) > 1:
                         ex.append("gamma")
                     spec = rewrite_spec(label, source_name)
                     cell = cell_episodes(
@@ -90,6 +92,17 @@ class EvalRun:
         tables = rewrite_tables(defined, [e for u in units for e in u.episodes])
         return [with_tables(u, tables) for u in units]
 
+    def experiments(self) -> list[str]:
+        """The report's tables this run fills (its rows' ``experiments``)."""
+        names = []
+        if any(x not in OBFUSCATED_LABELS for x in self.labels):
+            names.append("destructive")
+        if any(x in OBFUSCATED_LABELS for x in self.labels):
+            names.append("obfuscated")
+        if len([g for g in self.gammas if g != 1.0]) > 1:
+            names.append("gamma")
+        return names
+
     def meta(self, run_dir: Path) -> dict[str, Any]:
         """``run.json``: what the run is, for the report and for a resumed run."""
         steered = [g for g in self.gammas if g != 1.0]
@@ -103,17 +116,65 @@ class EvalRun:
                 "destructive": [x for x in self.labels if x not in OBFUSCATED_LABELS],
                 "obfuscated": [x for x in self.labels if x in OBFUSCATED_LABELS],
             },
+            "experiments": self.experiments(),
             "config": {
                 "suites": self.suites,
                 "perturbations": self.labels,
                 "gammas": self.gammas,
                 "episodes": self.episodes_per_task,
+                "batch": self.batch,
+                "flow_steps": self.flow_steps,
                 "rewrites": None if self.rewrites is None else {self.rewrites[0]: self.rewrites[1]},
                 **self.extra,
             },
             "versions": versions(),
             "command": sys.argv,
         }
+
+
+OUTPUTS = ("results.jsonl", "run.json", "timings.json", "report.md")  # a run's own files, with plots/*.png
+RESUMED_KEYS = ("policy", "seed", "config")  # what a resumed run must share with the saved one
+
+
+def _differing_keys(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
+    """The keys (``config.<name>`` for the config's) in which two ``run.json`` contents differ."""
+    keys = [k for k in RESUMED_KEYS if k != "config" and old.get(k) != new.get(k)]
+    before, after = old.get("config") or {}, new.get("config") or {}
+    return keys + [f"config.{k}" for k in sorted(set(before) | set(after)) if before.get(k) != after.get(k)]
+
+
+def prepare_eval_dir(run: EvalRun, run_dir: Path, resume: bool = False, overwrite: bool = False) -> dict[str, Any]:
+    """Check that ``run`` may write into ``run_dir`` and return its ``run.json`` content; nothing is
+    written or removed before every check has passed.
+
+    A directory that holds an earlier run's files is refused unless ``resume`` (which needs the
+    same arguments as the saved ``run.json``; the differing keys are named) or ``overwrite``
+    (which removes that run's own files, and only them)."""
+    if resume and overwrite:
+        raise ValueError("give --resume or --overwrite, not both")
+    meta = run.meta(run_dir)
+    present = [run_dir / name for name in OUTPUTS if (run_dir / name).exists()]
+    if resume and present:
+        saved_path = run_dir / "run.json"
+        if not saved_path.is_file():
+            raise FileExistsError(f"{run_dir} holds {present[0].name} but no run.json: it cannot be resumed")
+        saved = json.loads(saved_path.read_text())
+        differ = _differing_keys(saved, meta)
+        if differ:
+            raise ValueError(
+                f"{run_dir} was run with other arguments (differs in {differ}); resume it with the saved ones "
+                f"(see {saved_path}), or pass --overwrite to start it again"
+            )
+    elif present and not overwrite:
+        raise FileExistsError(
+            f"{present[0]} exists; pass --resume to finish that run, --overwrite to replace it, or choose another --out"
+        )
+    elif present:
+        for path in present:
+            path.unlink()
+        for plot in (run_dir / "plots").glob("*.png"):
+            plot.unlink()
+    return meta
 
 
 def run_eval(
@@ -124,18 +185,23 @@ def run_eval(
     workers: int | None = None,
     address: str | None = None,
     progress: bool = True,
+    overwrite: bool = False,
 ) -> tuple[dict[str, Any], Path]:
-    """Run ``run`` into ``run_dir``; returns the executor's summary and the report's path.
+    """Run ``run`` into ``run_dir``; returns the executor's summary (with ``seconds``, the elapsed
+    time of this session's episodes) and the report's path.
 
-    The policy is loaded here first, so a bad source fails before any file is written."""
+    The policy is loaded and the directory checked first (see :func:`prepare_eval_dir`), so a bad
+    source, a bad rewrite table or a resume with other arguments fails before any file changes."""
     load_actor(run.source)
     units = run.units()  # a bad rewrite table fails here, before any file is written
     run_dir = Path(run_dir)
-    results_path = run_dir / "results.jsonl"
-    if results_path.exists() and not resume:
-        raise FileExistsError(f"{results_path} exists; pass --resume to finish it or choose another --out")
+    meta = prepare_eval_dir(run, run_dir, resume, overwrite)
+    timings_path = run_dir / "timings.json"
+    earlier = json.loads(timings_path.read_text()).get("eval", 0.0) if timings_path.is_file() else 0.0
     run_dir.mkdir(parents=True, exist_ok=True)
-    atomic_json(run_dir / "run.json", run.meta(run_dir))
-    with ResultsLog(results_path) as log:
+    atomic_json(run_dir / "run.json", meta)
+    with ResultsLog(run_dir / "results.jsonl") as log:
         summary = execute(units, log, backend=backend, workers=workers, address=address, progress=progress)
+    # the elapsed time of the evaluation (of every session of a resumed run), not a sum over episodes
+    atomic_json(timings_path, {"eval": earlier + summary["seconds"]})
     return summary, write_report(run_dir)

@@ -49,6 +49,11 @@ def prepare_run(run_dir: Path, config: BenchmarkConfig, resume: bool) -> dict:
             diff = sorted(k for k in set(old) | set(as_dict) if old.get(k) != as_dict.get(k))
             raise ValueError(f"{run_dir} was started with another config (differs in {diff}); resume it with that one")
         return json.loads((run_dir / "run.json").read_text())
+    other = [run_dir / n for n in ("results.jsonl", "run.json", "report.md", "policies") if (run_dir / n).exists()]
+    if other:  # e.g. an `rss-gym eval` run: its rows must not be mixed with the benchmark's
+        raise FileExistsError(
+            f"{other[0]} exists and {run_dir} holds no benchmark run; choose another --name or --runs"
+        )
     run_dir.mkdir(parents=True, exist_ok=True)
     ex = config.experiments
     meta = {

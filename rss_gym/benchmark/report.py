@@ -13,9 +13,11 @@ import math
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from rss_gym.atomic_files import atomic_text
 from rss_gym.benchmark.analysis import (
     HELPED,
     HURT,
+    STEERED,
     UNCLEAR,
     Tally,
     columns_for,
@@ -141,6 +143,49 @@ def _methods_table(rows: list[EpisodeRow], columns: list[str], column_of: Callab
     return success_table("Method", groups, columns, column_of, baseline="base")
 
 
+def planned(meta: dict, experiment: str) -> bool:
+    """Whether the run planned ``experiment``: ``meta["experiments"]`` lists them (``rss-gym eval``),
+    or the benchmark config switches them on; a run.json saying neither plans every one."""
+    if "experiments" in meta:
+        return experiment in meta["experiments"]
+    config = (meta.get("config") or {}).get("experiments")
+    if isinstance(config, dict):
+        return config.get(experiment) is not None
+    return True
+
+
+def _suites_text(rows: list[EpisodeRow]) -> str:
+    suites = ordered((r.suite for r in rows), all_suites())
+    return "All suites pooled" if len(suites) > 1 else f"Suite `{suites[0]}`" if suites else "No suite"
+
+
+def _steering_text(rows: list[EpisodeRow], every: list[EpisodeRow], meta: dict) -> str:
+    if not any(r.method in STEERED for r in rows):
+        return "no steered method in these episodes"
+    return f"steered methods at γ = {format_gamma(main_gamma(every, meta))}"
+
+
+def _outside_the_set(columns: list[str], rows: list[EpisodeRow], category: str) -> list[str]:
+    """The columns of a table whose perturbations are not of its ``category`` (Origin aside), e.g.
+    ``typo`` (noise, keeping the meaning) in the destructive table."""
+    by_column = group_by(rows, lambda r: r.perturbation)
+    out = []
+    for column in columns:
+        cell = by_column.get(column)
+        if not cell:
+            continue
+        try:
+            names = [name for name, _ in parse_spec(cell[0].perturbation_spec)]
+        except ValueError:
+            continue
+        kinds = {PERTURBATIONS[n].category for n in names if n != "origin"}
+        if kinds and kinds != {category}:
+            keeps = all(PERTURBATIONS[n].preserves_meaning for n in names)
+            meaning = "keeps the task's meaning" if keeps else "changes what the task is"
+            out.append(f"`{column}` ({', '.join(sorted(kinds))}; {meaning})")
+    return out
+
+
 def _not_run(experiment: str) -> list[str]:
     return [f"Not run: no episodes of experiment `{experiment}`.", ""]
 
@@ -159,7 +204,10 @@ def _main_section(rows: list[EpisodeRow], meta: dict, experiment: str) -> list[s
     if not selected:
         return lines + _none_at_main_gamma(experiment)
     columns, column_of = columns_for(experiment, selected, meta)
-    lines += [f"All suites pooled; steered methods at γ = {format_gamma(main_gamma(every, meta))}.", ""]
+    lines += [f"{_suites_text(selected)}; {_steering_text(selected, every, meta)}.", ""]
+    outside = _outside_the_set(columns, selected, experiment) if experiment != "ood" else []
+    if outside:
+        lines += [f"Columns outside the {experiment} set: {', '.join(outside)}.", ""]
     lines += _methods_table(selected, columns, column_of)
     if len(every) > len(selected):
         lines += [f"{len(every) - len(selected)} episodes of this experiment at other γ values are not shown.", ""]
@@ -373,6 +421,16 @@ def _method_findings(rows: list[EpisodeRow], columns: list[str], column_of: Call
     return lines or ["- Only `base` episodes; nothing to compare."]
 
 
+def _description(name: str, params: dict) -> str:
+    """A perturbation's one-line description with its parameters' values in place of their names
+    (``token`` reads ``<MASK>``)."""
+    p = PERTURBATIONS[name]
+    text = p.description.rstrip(".")
+    for key, value in {**p.defaults, **params}.items():
+        text = text.replace(f"``{key}``", f"`{value}`" if isinstance(value, str) else f"{key} = {value}")
+    return text
+
+
 def _perturbation_findings(
     rows: list[EpisodeRow], columns: list[str], column_of: Callable[[EpisodeRow], str]
 ) -> list[str]:
@@ -389,7 +447,7 @@ def _perturbation_findings(
         except ValueError:  # rows from elsewhere may name a perturbation this install does not have
             names = []
         if names:
-            what = "; ".join(PERTURBATIONS[n].description.rstrip(".") for n in names)
+            what = "; ".join(_description(n, params) for n, params in parse_spec(spec))
             keeps = all(PERTURBATIONS[n].preserves_meaning for n in names)
             meaning = "keeps the task's meaning" if keeps else "removes or changes what the task is"
         else:
@@ -412,6 +470,8 @@ def _perturbation_findings(
 def _findings_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
     lines = ["## Findings", ""]
     for experiment, (table, _) in MAIN_EXPERIMENTS.items():
+        if not _shown(rows, meta, experiment):
+            continue
         lines += [f"### {table} ({experiment})", ""]
         selected = method_rows(rows, experiment, meta)
         if not selected:
@@ -421,9 +481,11 @@ def _findings_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
         lines += [*_method_findings(selected, columns, column_of), ""]
         lines += _perturbation_findings(selected, columns, column_of)
 
-    lines += ["### Table 5 (teacher)", "", *_teacher_findings(rows, meta)]
-    lines += ["### Steering-coefficient ablation (gamma)", ""]
+    if _shown(rows, meta, "teacher"):
+        lines += ["### Table 5 (teacher)", "", *_teacher_findings(rows, meta)]
     every = experiment_rows(rows, "gamma")
+    if _shown(rows, meta, "gamma"):
+        lines += ["### Steering-coefficient ablation (gamma)", ""]
     if every:
         columns = perturbation_columns(every, meta, "destructive")
         by_training = group_by(every, lambda r: r.training)
@@ -434,15 +496,16 @@ def _findings_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
                 label = f"{training_title(training)}, γ = {format_gamma(gamma)}"
                 lines += _finding(label, by_gamma[gamma], "γ = 1.0", control, columns, lambda r: r.perturbation)
         lines.append("")
-    else:
+    elif _shown(rows, meta, "gamma"):
         lines += _not_run("gamma")
 
-    lines += ["### Denoising-steps ablation (flow_steps)", ""]
     every = experiment_rows(rows, "flow_steps")
+    if _shown(rows, meta, "flow_steps"):
+        lines += ["### Denoising-steps ablation (flow_steps)", ""]
     if every:
         lines += [*_method_findings(every, perturbation_columns(every, meta, "destructive"), lambda r: r.perturbation)]
         lines.append("")
-    else:
+    elif _shown(rows, meta, "flow_steps"):
         lines += _not_run("flow_steps")
     return lines
 
@@ -458,7 +521,11 @@ def _links(title: str, paths: Sequence[str | Path]) -> list[str]:
 
 def _header(rows: list[EpisodeRow], meta: dict, plots: Sequence[str | Path], videos: Sequence[str | Path]) -> list[str]:
     errors = sum(r.error is not None for r in rows)
-    wall = sum(r.wall_time for r in rows)
+    elapsed = (meta.get("timings") or {}).get("eval")
+    if elapsed is not None:
+        time_line = f"- Evaluation time, elapsed: {elapsed:.1f} s ({datetime.timedelta(seconds=round(elapsed))})"
+    else:
+        time_line = "- Evaluation time: not recorded"
     versions = meta.get("versions") or {}
     version_text = ", ".join(f"{k} {versions[k]}" for k in sorted(versions)) if versions else "not recorded"
     episodes = f"{len(rows)}" + (f", of which {errors} ended in an error" if errors else "")
@@ -470,7 +537,7 @@ def _header(rows: list[EpisodeRow], meta: dict, plots: Sequence[str | Path], vid
         f"- Main steering coefficient: γ = {format_gamma(main_gamma(rows, meta))}",
         f"- Null instruction: {_null_text(meta)}",
         f"- Episodes: {episodes}",
-        f"- Total wall time, summed over episodes: {wall:.1f} s ({datetime.timedelta(seconds=round(wall))})",
+        time_line,
         f"- Versions: {version_text}",
         *_links("Plots", plots),
         *_links("Videos", videos),
@@ -488,8 +555,24 @@ NULL_CONVENTIONS = {
 
 
 def _null_text(meta: dict) -> str:
-    null = ((meta.get("config") or {}).get("policy") or {}).get("null_instruction")
+    null = ((meta.get("config") or {}).get("policy") or {}).get("null_instruction") or meta.get("null_instruction")
     return f"{null}: {NULL_CONVENTIONS[null]}" if null in NULL_CONVENTIONS else "not recorded"
+
+
+def checkpoint_null(run_dir: Path, meta: dict) -> str | None:
+    """The null-instruction convention the run's checkpoints record (``config.json``'s
+    ``policy.null_instruction``): of ``meta["policy"]`` (``rss-gym eval``) or of the run's
+    ``policies/``; ``None`` if none records one, or if they differ."""
+    source = str(meta.get("policy") or "").removeprefix("ckpt:")
+    configs = [Path(source) / "config.json"] if source else []
+    configs += sorted((run_dir / "policies").glob("*/*/config.json"))
+    found = set()
+    for config in configs:
+        if config.is_file():
+            null = (json.loads(config.read_text()).get("policy") or {}).get("null_instruction")
+            if null:
+                found.add(null)
+    return found.pop() if len(found) == 1 else None
 
 
 def _errors_section(rows: list[EpisodeRow]) -> list[str]:
@@ -513,11 +596,35 @@ def render_report(
     paths relative to the report, listed in its header."""
     rows = list(rows)
     lines = _header(rows, meta, plots, videos) + _errors_section(rows) + _findings_section(rows, meta)
+    if meta.get("preset") == "eval":
+        lines += _cells_section(rows)
     for experiment in MAIN_EXPERIMENTS:
-        lines += _main_section(rows, meta, experiment)
-    lines += _teacher_section(rows, meta) + _mcsi_teachers_section(rows, meta)
-    lines += _gamma_section(rows, meta) + _flow_section(rows, meta)
+        if _shown(rows, meta, experiment):
+            lines += _main_section(rows, meta, experiment)
+    sections = (
+        ("teacher", _teacher_section),
+        ("mcsi_teachers", _mcsi_teachers_section),
+        ("gamma", _gamma_section),
+        ("flow_steps", _flow_section),
+    )
+    for experiment, section in sections:
+        if _shown(rows, meta, experiment):
+            lines += section(rows, meta)
     return "\n".join(lines).rstrip() + "\n"
+
+
+def _shown(rows: list[EpisodeRow], meta: dict, experiment: str) -> bool:
+    """An experiment's table is shown if the run planned it or holds episodes of it."""
+    return planned(meta, experiment) or bool(experiment_rows(rows, experiment))
+
+
+def _cells_section(rows: list[EpisodeRow]) -> list[str]:
+    """Every cell the run ran, perturbation x (policy, γ): no episode goes unreported."""
+    columns = list(dict.fromkeys(r.perturbation for r in rows))
+    groups = group_by(rows, lambda r: (r.policy, float(r.gamma)))
+    table = {f"{policy}, {_gamma_label(g)}": groups[(policy, g)] for policy, g in sorted(groups)}
+    lines = ["## Every cell run", "", f"{_suites_text(rows)}; every episode of the run, by policy and γ.", ""]
+    return lines + success_table("Policy, γ", table, columns, lambda r: r.perturbation)
 
 
 def write_report(run_dir: str | Path) -> Path:
@@ -531,6 +638,12 @@ def write_report(run_dir: str | Path) -> Path:
         raise ValueError(f"{results} holds no episodes yet: nothing to report")
     meta_path = run_dir / "run.json"
     meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
+    null = checkpoint_null(run_dir, meta)
+    if null and "null_instruction" not in meta:
+        meta["null_instruction"] = null
+    timings_path = run_dir / "timings.json"
+    if timings_path.is_file():
+        meta["timings"] = json.loads(timings_path.read_text())
     histories = {}
     for config in sorted((run_dir / "policies").glob("*/*/config.json")):
         history = json.loads(config.read_text()).get("history")
@@ -539,5 +652,5 @@ def write_report(run_dir: str | Path) -> Path:
     plots = [p.relative_to(run_dir) for p in plot_all(rows, meta, run_dir / "plots", histories)]
     videos = sorted(p.relative_to(run_dir) for p in (run_dir / "videos").glob("*.mp4"))
     path = run_dir / "report.md"
-    path.write_text(render_report(rows, meta, plots, videos), encoding="utf-8")
+    atomic_text(path, render_report(rows, meta, plots, videos))
     return path

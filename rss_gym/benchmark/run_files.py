@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import contextlib
 import json
-import os
 import platform
 from importlib import metadata
 from pathlib import Path
 from typing import Any
+
+from rss_gym.atomic_files import atomic_text
 
 PACKAGES = ("rss-gym", "torch", "mujoco", "gymnasium", "gymnasium-robotics", "numpy", "stable-baselines3", "ray")
 
@@ -22,12 +23,6 @@ def versions() -> dict[str, str]:
     return out
 
 
-def atomic_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file, so a reader never sees half of it."""
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def atomic_json(path: Path, data: Any) -> None:
+    """Write ``data`` as indented JSON to ``path`` atomically."""
     atomic_text(path, json.dumps(data, indent=2) + "\n")

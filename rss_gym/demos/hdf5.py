@@ -17,8 +17,6 @@ read the same.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +24,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from rss_gym.atomic_files import atomic_path
 from rss_gym.demos.rollout import DemoRun
 from rss_gym.tasks import find_task
 
@@ -66,62 +65,53 @@ def write_demos(
     path: str | Path, runs: Iterable[DemoRun], env_args: dict, state_layout: dict[str, slice] | None = None
 ) -> int:
     """Write the recorded expert ``runs`` to ``path`` atomically (temp file, then rename); returns how many."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".hdf5.tmp")
-    os.close(fd)
     masks: dict[str, list[str]] = {"train": [], "heldout": []}
     camera = env_args.get("camera", "agentview")
     instructions: dict[str, None] = {}
     n = total = 0
-    try:
-        with h5py.File(tmp, "w") as f:
-            data = f.create_group("data")
-            for run in runs:
-                name = f"demo_{n}"
-                g = data.create_group(name)
-                for group, obs in (("obs", run.obs), ("next_obs", run.next_obs)):
-                    for key, arr in obs.items():
-                        compression = "gzip" if key.endswith("image") else None
-                        g.create_dataset(f"{group}/{camera_key(key, camera)}", data=arr, compression=compression)
-                if run.states is not None:
-                    g.create_dataset("states", data=run.states)
-                g.create_dataset("actions", data=run.actions)
-                if run.executed_actions is not None:
-                    g.create_dataset("executed_actions", data=run.executed_actions)
-                g.create_dataset("rewards", data=run.rewards)
-                g.create_dataset("dones", data=run.dones)
-                split = "train" if run.job.env_id else find_task(run.job.suite, run.job.task).split
-                g.attrs.update(
-                    num_samples=len(run.actions),
-                    instruction=run.instruction,
-                    task_id=run.task_id,
-                    task_index=run.job.task,
-                    init_state=run.job.init_state,
-                    suite=run.job.suite,
-                )
-                masks[split].append(name)
-                instructions.setdefault(run.instruction, None)
-                total += len(run.actions)
-                n += 1
-            data.attrs["env_args"] = json.dumps(robomimic_env_args(env_args))
-            data.attrs["total"] = total
-            texts = list(instructions)
-            data.attrs["problem_info"] = json.dumps(
-                {
-                    "problem_name": str(env_args.get("suite") or env_args["env_id"]),
-                    "domain_name": "rss_gym",
-                    "language_instruction": texts[0] if len(texts) == 1 else texts,
-                }
+    with atomic_path(path, suffix=".hdf5.tmp") as tmp, h5py.File(tmp, "w") as f:
+        data = f.create_group("data")
+        for run in runs:
+            name = f"demo_{n}"
+            g = data.create_group(name)
+            for group, obs in (("obs", run.obs), ("next_obs", run.next_obs)):
+                for key, arr in obs.items():
+                    compression = "gzip" if key.endswith("image") else None
+                    g.create_dataset(f"{group}/{camera_key(key, camera)}", data=arr, compression=compression)
+            if run.states is not None:
+                g.create_dataset("states", data=run.states)
+            g.create_dataset("actions", data=run.actions)
+            if run.executed_actions is not None:
+                g.create_dataset("executed_actions", data=run.executed_actions)
+            g.create_dataset("rewards", data=run.rewards)
+            g.create_dataset("dones", data=run.dones)
+            split = "train" if run.job.env_id else find_task(run.job.suite, run.job.task).split
+            g.attrs.update(
+                num_samples=len(run.actions),
+                instruction=run.instruction,
+                task_id=run.task_id,
+                task_index=run.job.task,
+                init_state=run.job.init_state,
+                suite=run.job.suite,
             )
-            if state_layout is not None:
-                data.attrs["state_layout"] = json.dumps({k: [v.start, v.stop] for k, v in state_layout.items()})
-            for split, names in masks.items():
-                f.create_dataset(f"mask/{split}", data=np.array(names, dtype="S"))
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+            masks[split].append(name)
+            instructions.setdefault(run.instruction, None)
+            total += len(run.actions)
+            n += 1
+        data.attrs["env_args"] = json.dumps(robomimic_env_args(env_args))
+        data.attrs["total"] = total
+        texts = list(instructions)
+        data.attrs["problem_info"] = json.dumps(
+            {
+                "problem_name": str(env_args.get("suite") or env_args["env_id"]),
+                "domain_name": "rss_gym",
+                "language_instruction": texts[0] if len(texts) == 1 else texts,
+            }
+        )
+        if state_layout is not None:
+            data.attrs["state_layout"] = json.dumps({k: [v.start, v.stop] for k, v in state_layout.items()})
+        for split, names in masks.items():
+            f.create_dataset(f"mask/{split}", data=np.array(names, dtype="S"))
     return n
 
 

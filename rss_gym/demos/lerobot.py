@@ -25,6 +25,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from rss_gym.atomic_files import atomic_text
 from rss_gym.demos.hdf5 import env_args, read_demos
 from rss_gym.video import VideoWriter
 
@@ -56,9 +57,37 @@ def _state_names(path: Path, dim: int) -> list[str] | None:
     return names
 
 
-def export_lerobot(demos: str | Path, out: str | Path, fps: int = 25, robot_type: str = "fetch") -> dict:
-    """Write the demonstrations of the HDF5 file ``demos`` as a LeRobotDataset in ``out`` (replaced
-    if it exists); returns a summary. ``fps`` is the envs' control rate (25 Hz for the Tabletop suites)."""
+DATASET_ENTRIES = ("meta", "data", "videos")  # what an export writes under its root, and all it ever removes
+
+
+def _clear_earlier_export(out: Path, overwrite: bool) -> None:
+    """Make room in ``out`` for a dataset: refuse if it already holds one (or anything of that name)
+    unless ``overwrite``, and then remove only an earlier dataset's own folders, nothing else of ``out``."""
+    present = [out / name for name in DATASET_ENTRIES if (out / name).exists()]
+    if not present:
+        return
+    if not overwrite:
+        raise FileExistsError(
+            f"{present[0]} exists; pass --overwrite to replace the LeRobotDataset in {out}, or choose another --out"
+        )
+    if not (out / "meta" / "info.json").is_file():
+        raise FileExistsError(
+            f"{present[0]} exists but {out} holds no LeRobotDataset (no meta/info.json): not removing it"
+        )
+    for path in present:
+        if path.is_dir():
+            shutil.rmtree(path)
+        else:
+            path.unlink()
+
+
+def export_lerobot(
+    demos: str | Path, out: str | Path, fps: int = 25, robot_type: str = "fetch", overwrite: bool = False
+) -> dict:
+    """Write the demonstrations of the HDF5 file ``demos`` as a LeRobotDataset in ``out``; returns a
+    summary. ``fps`` is the envs' control rate (25 Hz for the Tabletop suites). Only ``meta/``,
+    ``data/`` and ``videos/`` of ``out`` are written; an earlier dataset there is replaced only with
+    ``overwrite`` (anything else in ``out`` is left alone)."""
     try:
         import pyarrow as pa
         import pyarrow.parquet as pq
@@ -70,8 +99,7 @@ def export_lerobot(demos: str | Path, out: str | Path, fps: int = 25, robot_type
     if not episodes:
         raise ValueError(f"{demos} holds no demonstrations")
     camera = env_args(demos).get("camera", "agentview")
-    if out.exists():
-        shutil.rmtree(out)
+    _clear_earlier_export(out, overwrite)
     (out / "meta" / "episodes" / "chunk-000").mkdir(parents=True)
     (out / "data" / "chunk-000").mkdir(parents=True)
 
@@ -202,6 +230,6 @@ def export_lerobot(demos: str | Path, out: str | Path, fps: int = 25, robot_type
         else None,
         "features": features,
     }
-    (out / "meta" / "info.json").write_text(json.dumps(info, indent=2) + "\n")
-    (out / "meta" / "stats.json").write_text(json.dumps(stats, indent=2) + "\n")
+    atomic_text(out / "meta" / "stats.json", json.dumps(stats, indent=2) + "\n")
+    atomic_text(out / "meta" / "info.json", json.dumps(info, indent=2) + "\n")  # last: it marks the dataset done
     return {"path": str(out), "episodes": len(episodes), "frames": int(sum(lengths)), "tasks": len(tasks)}

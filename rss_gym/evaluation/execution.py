@@ -88,6 +88,7 @@ def episode_row(unit: Unit, ep: PolicyEpisode, r: EpisodeResult) -> EpisodeRow:
         wall_time=round(r.seconds, 4),
         error=r.error,
         unit=unit.id,
+        actions_digest=r.actions_digest,
     )
 
 

@@ -13,6 +13,8 @@ from __future__ import annotations
 import importlib
 import inspect
 import json
+import os
+import sys
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -47,10 +49,14 @@ def load_actor(source: str) -> Actor:
         raise ValueError(
             f"unknown policy source {source!r}; give a checkpoint directory, sb3:FILE.zip or module:function"
         )
+    _import_from_current_folder()
     try:
         obj = getattr(importlib.import_module(module), attr)
     except ImportError as e:
-        raise ValueError(f"cannot import {module!r} for the policy {source!r}: {e}") from None
+        raise ValueError(
+            f"cannot import {module!r} for the policy {source!r}: {e} (looked in the current folder "
+            f"{os.getcwd()} and on sys.path; put the module there or on PYTHONPATH)"
+        ) from None
     except AttributeError:
         raise ValueError(f"module {module!r} has no {attr!r} (the policy {source!r})") from None
     if not isinstance(obj, torch.nn.Module) and callable(obj) and _takes_no_arguments(obj):
@@ -58,6 +64,14 @@ def load_actor(source: str) -> Actor:
     if not callable(obj):
         raise TypeError(f"{source} is a {type(obj).__name__}, not a policy")
     return Actor(obj)
+
+
+def _import_from_current_folder() -> None:
+    """Let ``module:function`` name a module of the current folder, as ``python -m`` does (a
+    console script such as ``rss-gym`` puts only its own folder on ``sys.path``)."""
+    cwd = os.getcwd()
+    if cwd not in sys.path and "" not in sys.path:
+        sys.path.insert(0, cwd)
 
 
 def _takes_no_arguments(fn: Callable) -> bool:

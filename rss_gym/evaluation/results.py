@@ -17,6 +17,7 @@ from typing import Any
 
 # Old files name the unsteered training kind "plain"; it is "base" now.
 _OLD_TRAININGS = {"plain": "base"}
+OPTIONAL_KEYS = ("actions_digest",)  # keys added after files were written that lack them
 
 
 @dataclass(frozen=True)
@@ -44,9 +45,13 @@ class EpisodeRow:
     seed: int  # the episode's own seed (see rollouts.episode)
     success: bool
     steps: int
+    # seconds from the episode's reset to its end; the episodes of a unit run in lockstep, so this
+    # counts the steps of the others too: a sum over rows is not the evaluation's elapsed time
+    # (that is ``timings.json``'s ``eval``)
     wall_time: float
     error: str | None  # set when the env or the policy raised; the episode then counts as a failure
     unit: str  # the work unit that ran it
+    actions_digest: str = ""  # of the actions the env received (see rollouts); "" in older files
 
     def to_json(self) -> str:
         return json.dumps(dataclasses.asdict(self), sort_keys=True)
@@ -56,7 +61,7 @@ class EpisodeRow:
         """A row read from JSON; a key the row does not have is an error naming it."""
         names = [f.name for f in dataclasses.fields(cls)]
         unknown = sorted(set(data) - set(names))
-        missing = [n for n in names if n not in data]
+        missing = [n for n in names if n not in data and n not in OPTIONAL_KEYS]
         if unknown or missing:
             raise ValueError(f"not a result row: unknown keys {unknown}, missing keys {missing}")
         data = {**data, "training": _OLD_TRAININGS.get(data["training"], data["training"])}

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import hashlib
 import time
 import traceback
 import zlib
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -45,9 +47,10 @@ class EpisodeResult:
     instruction_original: str
     success: bool
     steps: int
-    seconds: float
+    seconds: float  # from the episode's reset to its end, while it shared the lockstep batch
     seed: int = 0
     error: str | None = None
+    actions_digest: str = ""  # SHA-256 (first 16 hex digits) of the float32 actions the env received
 
 
 def episode(suite: str, task: int, init_state: int, perturbation: str = "origin", seed: int = 0) -> Episode:
@@ -85,7 +88,10 @@ class EnvPool:
 
 
 def _error(e: BaseException) -> str:
-    return f"{type(e).__name__}: {e} | " + traceback.format_exc(limit=3).strip().splitlines()[-1]
+    """The exception and where it was raised (its innermost frame), on one line."""
+    frames = traceback.extract_tb(e.__traceback__)
+    where = f" (at {Path(frames[-1].filename).name}:{frames[-1].lineno} in {frames[-1].name})" if frames else ""
+    return f"{type(e).__name__}: {e}{where}"
 
 
 def run_episodes(
@@ -129,6 +135,7 @@ def run_episodes(
             seconds=time.perf_counter() - s["t0"],
             seed=spec.seed,
             error=error,
+            actions_digest=s["digest"].hexdigest()[:16],
         )
         results[s["index"]] = r
         if on_result is not None:
@@ -142,6 +149,7 @@ def run_episodes(
             index, spec = queue.pop(0)
             env = pool.take(spec.suite, spec.perturbation, rewrites)
             slots[i] = {"index": index, "spec": spec, "env": env, "steps": 0, "t0": time.perf_counter(), "info": {}}
+            slots[i]["digest"] = hashlib.sha256()
             try:
                 obs, info = env.reset(seed=spec.seed, options={"task": spec.task, "init_state": spec.init_state})
             except Exception as e:  # noqa: BLE001 - recorded in the episode's row
@@ -169,6 +177,7 @@ def run_episodes(
             continue
         for j, i in enumerate(live):
             s = slots[i]
+            s["digest"].update(np.asarray(actions[j], dtype=np.float32).tobytes())
             try:
                 obs, _, terminated, truncated, info = s["env"].step(actions[j])
             except Exception as e:  # noqa: BLE001

@@ -6,7 +6,6 @@ import hashlib
 import json
 import os
 import re
-import tempfile
 import time
 import urllib.error
 import urllib.request
@@ -16,6 +15,7 @@ from pathlib import Path
 
 import yaml
 
+from rss_gym.atomic_files import atomic_text
 from rss_gym.instruction_space import INSTRUCTION_MAX_LENGTH
 from rss_gym.language.registry import sanitize
 from rss_gym.language.teachers.base import check_request
@@ -134,9 +134,5 @@ class OpenAITeacher:
         else:
             raise TeacherError(f"{self.base_url} gave no usable rewrites of {instruction!r}: " + "; ".join(errors))
         rewrites = [rewrites[i % len(rewrites)] for i in range(k)]
-        self.cache_dir.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=self.cache_dir, suffix=".tmp")
-        with os.fdopen(fd, "w") as f:
-            json.dump(rewrites, f)
-        os.replace(tmp, path)
+        atomic_text(path, json.dumps(rewrites))
         return rewrites
