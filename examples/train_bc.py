@@ -58,6 +58,7 @@ class Args:
     perturbation: str = "origin"
     seed: int = 0
     out: str = ""  # default: runs/bc/<suite>_<head>[_mcsi<k>]
+    overwrite: bool = False  # replace an earlier checkpoint and results in --out
 
 
 def _flag(text: str) -> bool:
@@ -79,14 +80,26 @@ def suites_of(text: str) -> list[str]:
     return [rss_gym.suite(n).name for n in names]  # an unknown name raises, naming the valid ones
 
 
+OUTPUTS = ("config.json", "model.safetensors", "results.json")  # what a run writes into --out (and tensorboard/)
+
+
+def out_dir(args: Args, suites: list[str]) -> Path:
+    name = "all" if args.suite == "all" else "+".join(suites)
+    return Path(args.out or f"runs/bc/{name}_{args.head}" + (f"_mcsi{args.mcsi_k}" if args.mcsi_k else ""))
+
+
 def main(args: Args) -> dict:
+    suites = suites_of(args.suite)
+    out = out_dir(args, suites)
+    earlier = [out / n for n in OUTPUTS if (out / n).exists()]
+    if earlier and not args.overwrite:  # refused before any collection or training
+        raise SystemExit(f"{earlier[0]} exists; pass --overwrite true to replace it, or choose another --out")
     torch.manual_seed(args.seed)
     torch.set_num_threads(max(1, os.cpu_count() or 1))
     if args.obs_mode not in OBS_MODES:
         raise SystemExit(f"unknown --obs-mode {args.obs_mode!r}; valid: {list(OBS_MODES)}")
     pixels = "pixels" in args.obs_mode
     tag = f"_{args.obs_mode.replace('+', '_')}{args.image_size}" if pixels else ""
-    suites = suites_of(args.suite)
     if args.demos and len(suites) > 1:
         raise SystemExit("--demos names one file: give it with a single --suite")
     paths = []
@@ -127,8 +140,6 @@ def main(args: Args) -> dict:
         slots=state_slots() if args.pointer and state_dim is not None else None,
     )
     policy = build_policy(config)
-    name = "all" if args.suite == "all" else "+".join(suites)
-    out = Path(args.out or f"runs/bc/{name}_{args.head}" + (f"_mcsi{args.mcsi_k}" if args.mcsi_k else ""))
     cfg = TrainConfig(
         steps=args.steps,
         batch_size=args.batch_size,

@@ -35,6 +35,7 @@ class Args:
     eval_episodes: int = 50
     seed: int = 0
     out: str = "runs/sb3"
+    overwrite: bool = False  # replace an earlier model file in --out
 
 
 def make_env(args: Args, seed_offset: int = 0, null_prob: float | None = None):
@@ -60,7 +61,13 @@ def success_rate(model, args: Args) -> float:
     return wins / args.eval_episodes
 
 
+def model_path(args: Args) -> str:
+    return os.path.join(args.out, f"{args.algo}_fetch_reach_lang.zip")
+
+
 def main(args: Args) -> dict:
+    if os.path.exists(model_path(args)) and not args.overwrite:  # refused before any training
+        raise SystemExit(f"{model_path(args)} exists; pass --overwrite true to replace it, or choose another --out")
     venv = make_vec_env(lambda: make_env(args), n_envs=args.n_envs, seed=args.seed)
     algo = {"ppo": PPO, "sac": SAC}[args.algo]
     kwargs = {
@@ -71,7 +78,7 @@ def main(args: Args) -> dict:
     model = algo("MultiInputPolicy", venv, verbose=0, **kwargs)
     model.learn(args.timesteps, progress_bar=False)
     os.makedirs(args.out, exist_ok=True)
-    model.save(os.path.join(args.out, f"{args.algo}_fetch_reach_lang"))
+    model.save(model_path(args))
     result = {"plain": success_rate(model, args)}
     steered = ResidualSteering(model, gamma=args.gamma)  # steers predict(); the model itself stays plain
     result[f"steered_gamma{args.gamma}"] = success_rate(steered, args)
@@ -80,8 +87,15 @@ def main(args: Args) -> dict:
     return summary
 
 
+def _flag(text: str) -> bool:
+    if text.lower() not in ("true", "false", "1", "0", "yes", "no"):
+        raise argparse.ArgumentTypeError(f"expected true or false, got {text!r}")
+    return text.lower() in ("true", "1", "yes")
+
+
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     for f in fields(Args):
-        parser.add_argument("--" + f.name.replace("_", "-"), type=type(f.default), default=f.default)
+        kind = _flag if isinstance(f.default, bool) else type(f.default)
+        parser.add_argument("--" + f.name.replace("_", "-"), type=kind, default=f.default)
     main(Args(**vars(parser.parse_args())))

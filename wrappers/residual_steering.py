@@ -151,6 +151,11 @@ class ResidualSteering:
 
     def act(self, obs: Mapping[str, Any]) -> np.ndarray:
         """Steered actions for env observations, for rss-gym policies (``LanguagePolicy.act``)."""
+        if not callable(getattr(self.policy, "act", None)):
+            raise TypeError(
+                f"act(obs) steers an rss-gym policy (LanguagePolicy.act); {type(self.policy).__name__} has no act(): "
+                "call the steering as you call the policy, steered(batch)"
+            )
         return self.policy.act(obs, model=self)
 
     def sample(self, *args, **kwargs) -> Any:

@@ -15,6 +15,8 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from rss_gym.envs.renderers import open_renderer
+
 
 class CameraImage(gym.ObservationWrapper):
     """Adds ``"image"`` (uint8, ``image_size`` x ``image_size`` x 3) rendered from ``camera`` of the
@@ -39,7 +41,7 @@ class CameraImage(gym.ObservationWrapper):
     def _render(self) -> np.ndarray:
         if self._renderer is None:
             size = max(self.image_size, 64)  # render at least 64 px, then resize (as the Tabletop envs)
-            self._renderer = mujoco.Renderer(self.core.model, size, size)
+            self._renderer = open_renderer(self.core.model, size, size)
         self._renderer.update_scene(self.core.data, camera=self.camera)
         frame = self._renderer.render()
         if frame.shape[0] != self.image_size:

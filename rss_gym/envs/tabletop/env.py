@@ -12,6 +12,7 @@ import mujoco
 import numpy as np
 from gymnasium import spaces
 
+from rss_gym.envs.renderers import open_renderer
 from rss_gym.envs.tabletop import conditions
 from rss_gym.envs.tabletop.expert import TabletopExpert
 from rss_gym.envs.tabletop.layout import Layout, sample_layout
@@ -287,7 +288,7 @@ class TabletopEnv(gym.Env):
     def _image(self, camera: str | None = None) -> np.ndarray:
         if self._image_renderer is None:
             h, w = self.render_size
-            self._image_renderer = mujoco.Renderer(self.model, h, w)
+            self._image_renderer = open_renderer(self.model, h, w)
         self._image_renderer.update_scene(self.data, camera=camera or self.camera)
         frame = self._image_renderer.render()
         if frame.shape[:2] != self.image_size:
@@ -486,7 +487,7 @@ class TabletopEnv(gym.Env):
         if self.render_mode == "rgb_array":
             if self._image_renderer is None:
                 h, w = self.render_size
-                self._image_renderer = mujoco.Renderer(self.model, h, w)
+                self._image_renderer = open_renderer(self.model, h, w)
             self._image_renderer.update_scene(self.data, camera=self.camera)
             return self._image_renderer.render()
         if self.render_mode == "human":
