@@ -35,11 +35,16 @@ def _suites(value: str) -> list[str]:
 
 
 class _Commands(click.Group):
-    """Errors of the library reach the user as one line (``--debug`` or ``RSS_GYM_DEBUG=1``: the traceback)."""
+    """Errors reach the user as one line on stderr, exit status 1: a bad option value as click words
+    it, an error of the library as its message (``--debug`` or ``RSS_GYM_DEBUG=1``: the traceback)."""
 
     def invoke(self, ctx: click.Context):
         try:
             return super().invoke(ctx)
+        except click.UsageError as e:
+            name = e.ctx.command_path if e.ctx is not None else "rss-gym"
+            click.echo(f"error: {e.format_message()} (see {name} --help)", err=True)
+            ctx.exit(1)
         except (click.ClickException, click.exceptions.Exit, click.Abort):
             raise
         except Exception as e:  # noqa: BLE001 - every error is reported, none swallowed
@@ -51,8 +56,7 @@ class _Commands(click.Group):
                 else f"{type(e).__name__}: "
             )
             message = str(e.args[0]) if isinstance(e, KeyError) and e.args else str(e)
-            click.echo(f"error: {kind}{message}", err=True)
-            click.echo("(rerun with --debug for the traceback)", err=True)
+            click.echo(f"error: {kind}{message} (--debug for the traceback)", err=True)
             ctx.exit(1)
 
 
@@ -409,6 +413,8 @@ def eval_(
     workers,
 ):
     """Evaluate any policy under perturbations and steering coefficients; write results and a report."""
+    if resume and overwrite:
+        raise click.UsageError("give --resume or --overwrite, not both")
     if ":" not in source or Path(source).is_dir():
         source = str(Path(source.removeprefix("ckpt:")).resolve())
     run = EvalRun(

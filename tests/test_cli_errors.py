@@ -21,7 +21,7 @@ def test_the_suite_error_is_one_line(tmp_path):
     code, err = run(["experts", "--suites", "kitchen"])
     assert code == 1
     assert err.splitlines()[0].startswith("error: unknown suite 'kitchen'") and "valid" in err
-    assert "Traceback (" not in err and len(err.splitlines()) <= 2
+    assert "Traceback (" not in err and len(err.splitlines()) == 1
 
 
 CASES = [
@@ -44,6 +44,9 @@ CASES = [
     (["benchmark", "--config", "{tmp}/bad.yaml"], "config key 'eval.gamma' must be a number, got 'fast'"),
     (["benchmark", "--config", "{tmp}/typo.yaml"], "unknown config key 'eval.gama'"),
     (["report", "{tmp}"], "results.jsonl not found"),
+    (["collect", "--suites", "goal,nope", "--out", "{tmp}/d.hdf5"], "unknown suite 'nope'"),
+    (["collect", "--out", "{tmp}/d.hdf5"], "give --suites or --env"),
+    (["eval", "--policy", "x:y", "--resume", "--overwrite", "--out", "{tmp}/e"], "--resume or --overwrite, not both"),
 ]
 
 
@@ -56,8 +59,7 @@ def test_user_errors_are_short_messages(tmp_path, args, message):
     assert code != 0, err
     assert message in err, err
     assert "Traceback (most recent call last)" not in err
-    # click's own usage errors add a usage line and a hint; ours are one line and a hint
-    assert len([line for line in err.splitlines() if line.strip()]) <= 4, err
+    assert code == 1 and len(err.splitlines()) == 1 and err.startswith("error: "), err  # one line, as the README says
     assert not (tmp_path / "d.hdf5").exists(), "a refused collect must not write a file"
 
 
@@ -65,7 +67,7 @@ def test_debug_shows_the_traceback_and_the_console_script_exits_non_zero(tmp_pat
     exe = Path(sys.executable).parent / "rss-gym"
     out = subprocess.run([str(exe), "report", str(tmp_path)], capture_output=True, text=True)
     assert out.returncode == 1 and out.stderr.startswith("error: ") and "Traceback (" not in out.stderr
-    assert len(out.stderr.splitlines()) == 2
+    assert len(out.stderr.splitlines()) == 1
     out = subprocess.run([str(exe), "--debug", "report", str(tmp_path)], capture_output=True, text=True)
     assert out.returncode == 1 and "Traceback" in out.stderr and "FileNotFoundError" in out.stderr
     env = {**os.environ, "RSS_GYM_DEBUG": "1"}
@@ -79,3 +81,37 @@ def test_the_sb3_error_is_not_a_zipfile_traceback(tmp_path):
         z.writestr("other", "x")
     code, err = run(["eval", "--policy", f"sb3:{path}", "--out", str(tmp_path / "e")])
     assert code == 1 and "Traceback (" not in err and f"{path} is no stable-baselines3 model" in err
+
+
+def test_help_texts():
+    collect = CliRunner().invoke(main, ["collect", "--help"]).output
+    assert "TASK INDICES" in collect and "INDEXS" not in collect and "--suites" in collect and "'all'" in collect
+    evaluation = CliRunner().invoke(main, ["eval", "--help"]).output
+    resume = evaluation.split("--resume")[1].split("\n  --")[0]
+    assert "interrupted run" in resume and "run.json" in resume
+    assert "--overwrite" in evaluation
+
+
+def test_load_config_refuses_counts_below_one():
+    from rss_gym.benchmark import load_config
+
+    for key, override in (("train.steps", {"train": {"steps": 0}}), ("demos.episodes_per_task", {"demos": {"episodes_per_task": -1}}),
+                          ("experiments.flow_steps.steps", {"experiments": {"flow_steps": {"suite": "goal", "steps": [0, 2]}}})):  # fmt: skip
+        with pytest.raises(ValueError, match=f"'{key}' must be >= 1"):
+            load_config(**override)
+    assert load_config(videos={"count": 0}).videos.count == 0  # 0 videos is a choice, not a count error
+
+
+def test_minilm_shows_no_loading_bar_and_unclosed_pixel_envs_exit_quietly(tmp_path):
+    script = tmp_path / "s.py"
+    script.write_text(
+        "import gymnasium as gym\nimport rss_gym\nfrom rss_gym.text_encoders import MiniLMEncoder\n"
+        "MiniLMEncoder()\n"
+        "env = gym.make('rss_gym/TabletopGoal-v0', obs_mode='pixels', image_size=32)\nenv.reset(seed=0)\n"
+        "fetch = gym.make('rss_gym/FetchReachLang-v0', obs_mode='pixels', image_size=32)\nfetch.reset(seed=0)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, env={**os.environ, "MUJOCO_GL": "egl"}
+    )
+    assert out.returncode == 0, out.stderr
+    assert "Loading weights" not in out.stderr and "Exception ignored" not in out.stderr, out.stderr

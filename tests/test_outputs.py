@@ -33,8 +33,7 @@ def refused(result, path: Path | str) -> str:
     """The result of a refused command: exit status 1 and one line on stderr naming ``path``."""
     assert result.exit_code == 1, result.output
     lines = result.stderr.strip().splitlines()
-    assert lines[0].startswith("error: ") and str(path) in lines[0], lines
-    assert lines[1:] == ["(rerun with --debug for the traceback)"], lines
+    assert len(lines) == 1 and lines[0].startswith("error: ") and str(path) in lines[0], lines
     return lines[0]
 
 

@@ -251,3 +251,87 @@ def test_write_report_writes_markdown_and_pngs(tmp_path):
         assert data.startswith(PNG_MAGIC) and len(data) > 1000
         assert f"(plots/{name})" in report
     assert "success_by_perturbation_obfuscated" not in report
+
+
+# What a new user hit (issue 22): every cell reported, planned tables only, honest times and words
+
+
+def _eval_rows(run):
+    """Rows for every episode of an EvalRun's plan (all failures), as its units label them."""
+    from rss_gym.evaluation.execution import episode_row
+    from rss_gym.evaluation.rollouts import EpisodeResult
+
+    rows = []
+    for unit in run.units():
+        for e in unit.episodes:
+            result = EpisodeResult(
+                e.episode.suite, e.episode.task, "t", e.episode.init_state, e.episode.perturbation, "x", "x",
+                e.episode.task % 2 == 0, 120, 1.0, e.episode.seed,
+            )  # fmt: skip
+            rows.append(episode_row(unit, e, result))
+    return rows
+
+
+def test_an_eval_report_shows_every_cell_it_ran_and_no_table_it_did_not_plan(tmp_path):
+    from rss_gym.benchmark import EvalRun
+
+    run = EvalRun("p", ["goal"], ["Origin", "M4", "R1"], [1.0, 1.5, 2.0], episodes_per_task=1)
+    rows = _eval_rows(run)
+    assert all(r.experiments for r in rows)  # R1 at gamma 2 too
+    report = render_report(rows, run.meta(tmp_path))
+    assert "Not run" not in report
+    cells = report.split("\n## Every cell run\n")[1].split("\n## ")[0]
+    for gamma in ("1.0 (no steering)", "1.5", "2.0"):
+        line = next(x for x in cells.splitlines() if x.startswith(f"| policy, {gamma} |"))
+        assert line.count("[") == 4  # Origin, M4, R1 and the average
+    gamma = report.split("\n## Steering-coefficient ablation\n")[1].split("\n## ")[0]
+    assert "| γ | Origin | M4 | R1 | Average |" in gamma  # R1 has its column there
+    for absent in ("Table 4", "Table 5", "Table 6", "Denoising-steps"):
+        assert absent not in report
+    one = EvalRun("p", ["goal"], ["Origin"], [1.0], episodes_per_task=1)
+    report = render_report(_eval_rows(one), one.meta(tmp_path))
+    assert "## Table 2" not in report and "Steering-coefficient" not in report and "Not run" not in report
+
+
+def test_the_null_convention_comes_from_the_checkpoint_when_the_run_does_not_record_it(tmp_path):
+    from rss_gym.policies import PolicyConfig, build_policy, save_policy
+
+    ckpt = save_policy(build_policy(PolicyConfig(head="gaussian", state_dim=8, hidden=8)), tmp_path / "ckpt")
+    assert json.loads((ckpt / "config.json").read_text())["policy"]["null_instruction"] == "token"
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    rows = episodes(1, 2, suite="goal")
+    (run_dir / "results.jsonl").write_text("".join(r.to_json() + "\n" for r in rows))
+    (run_dir / "run.json").write_text(json.dumps({"name": "r", "preset": "eval", "policy": str(ckpt)}))
+    assert "- Null instruction: token: a dedicated learned token" in write_report(run_dir).read_text()
+
+
+def test_the_header_gives_the_elapsed_evaluation_time_not_a_sum_over_episodes(tmp_path):
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    rows = episodes(1, 10, suite="goal")  # 10 x 0.5 s of wall_time
+    (run_dir / "results.jsonl").write_text("".join(r.to_json() + "\n" for r in rows))
+    (run_dir / "timings.json").write_text(json.dumps({"eval": 2.25}))
+    report = write_report(run_dir).read_text()
+    assert "- Evaluation time, elapsed: 2.2 s (0:00:02)" in report and "summed over episodes" not in report
+    (run_dir / "timings.json").unlink()
+    assert "- Evaluation time: not recorded" in write_report(run_dir).read_text()
+
+
+def test_report_wording_one_suite_nothing_steered_the_mask_token_and_typo():
+    from rss_gym.benchmark import EvalRun
+    from rss_gym.evaluation.rollouts import _error
+
+    run = EvalRun("p", ["goal"], ["Origin", "M4", "typo"], [1.0], episodes_per_task=1)
+    report = render_report(_eval_rows(run), run.meta(__import__("pathlib").Path("x")))
+    table = report.split("\n## Table 1")[1]
+    assert "Suite `goal`; no steered method in these episodes." in table
+    assert "All suites pooled" not in report and "γ = 1.0." not in table.split("\n|")[0]
+    assert "replaced by `<MASK>` with probability p = 0.4" in report and "``token``" not in report
+    assert "Columns outside the destructive set: `typo` (noise; keeps the task's meaning)." in table
+    try:
+        raise RuntimeError("this policy always fails")
+    except RuntimeError as e:
+        message = _error(e)
+    assert message.count("this policy always fails") == 1 and " | " not in message
+    assert message.startswith("RuntimeError: this policy always fails (at test_report.py:")
