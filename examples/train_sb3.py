@@ -31,6 +31,7 @@ class Args:
     encoding: str = "tokens"  # tokens | minilm
     null_prob: float = 0.1  # condition dropout, so that steering has a null the policy knows
     n_envs: int = 4
+    n_steps: int = 2048  # PPO: steps per env between updates (stable-baselines3's default)
     gamma: float = 1.5
     eval_episodes: int = 50
     seed: int = 0
@@ -75,6 +76,8 @@ def main(args: Args) -> dict:
         "seed": args.seed,
         "device": "cpu",
     }
+    if args.algo == "ppo":
+        kwargs.update(n_steps=args.n_steps, batch_size=min(64, args.n_steps * args.n_envs))
     model = algo("MultiInputPolicy", venv, verbose=0, **kwargs)
     model.learn(args.timesteps, progress_bar=False)
     os.makedirs(args.out, exist_ok=True)

@@ -62,7 +62,7 @@ def test_parser_recovers_verb_object_destination_on_libero():
     right = [t for t in LIBERO if got[t] == EXPECTED[t]]
     share = len(right) / len(LIBERO)
     print(f"parsed {len(right)}/{len(LIBERO)} LIBERO instructions ({100 * share:.0f}%)")
-    assert share >= 0.9, {t: got[t] for t in LIBERO if got[t] != EXPECTED[t]}
+    assert share == 1.0, {t: got[t] for t in LIBERO if got[t] != EXPECTED[t]}  # all 40, as the README says
 
 
 def test_parser_keeps_spatial_relations_and_attributes():

@@ -125,15 +125,19 @@ def test_evaluation_does_not_depend_on_the_number_of_envs(demos):
 
     def run(n):
         return [
-            (e.task, e.init_state, e.success, e.steps, e.instruction)
+            (e.task, e.init_state, e.success, e.steps, e.instruction, e.instruction_original, e.actions_digest)
             for e in evaluate(
                 lambda b: policy.act(b), "goal", tasks=[0, 7], episodes_per_task=2, perturbation="mask", num_envs=n
             )
         ]
 
     one, three = run(1), run(3)
-    assert one == three and len(one) == 4
-    assert all("<MASK>" in i or i for *_, i in one)
+    assert one == three and len(one) == 4  # the actions too, not only outcomes that never vary
+    assert len({digest for *_, digest in one}) == 4  # each episode's actions are its own
+    assert any("<MASK>" in i for *_, i, _, _ in one)
+    for *_, shown, original, _ in one:  # each word kept or masked, in place
+        assert len(shown.split()) == len(original.split())
+        assert all(w == o or w == "<MASK>" for w, o in zip(shown.split(), original.split(), strict=True))
 
 
 @pytest.mark.parametrize("head", HEADS)
@@ -304,13 +308,34 @@ def test_the_pointer_hands_the_head_the_entries_of_the_entities_in_the_scene():
         SlotPointer([[0, 1], [2]], query_dim=8)
 
 
-def test_bf16_training_learns_like_fp32_and_keeps_the_text_cache_in_full_precision(demos):
+NATIVE_BF16 = torch.cpu._is_amx_tile_supported() or torch.cpu._is_avx512_bf16_supported()
+
+
+def test_bf16_reaches_the_matrix_products_and_fp32_does_not(demos):
     from rss_gym.policies.training import uses_bf16
-    from rss_gym.text_encoders import MiniLMEncoder
 
     with pytest.raises(ValueError, match="unknown precision 'half'.*'bf16'"):
         uses_bf16("half")
-    assert uses_bf16("bf16") and not uses_bf16("fp32")
+    assert uses_bf16("bf16") and not uses_bf16("fp32") and uses_bf16("auto") == NATIVE_BF16
+    for precision, dtype in (("bf16", torch.bfloat16), ("fp32", torch.float32)):
+        torch.manual_seed(0)
+        policy = build_policy(PolicyConfig(head="gaussian", state_dim=184, hidden=32))
+        seen = set()
+        hooks = [
+            m.register_forward_hook(lambda m, i, o, seen=seen: seen.add(o.dtype))
+            for m in policy.modules()
+            if isinstance(m, torch.nn.Linear)
+        ]
+        train_bc(policy, demos, TrainConfig(steps=2, batch_size=16, warmup=1, precision=precision), progress=False)
+        for h in hooks:
+            h.remove()
+        assert dtype in seen and (precision == "bf16" or torch.bfloat16 not in seen), (precision, seen)
+
+
+@pytest.mark.skipif(not NATIVE_BF16, reason="this CPU has no native bf16 (AMX or AVX512-BF16): bf16 is emulated")
+def test_bf16_training_learns_like_fp32_and_keeps_the_text_cache_in_full_precision(demos):
+    from rss_gym.text_encoders import MiniLMEncoder
+
     losses = {}
     for precision in ("fp32", "bf16"):
         torch.manual_seed(0)

@@ -1,5 +1,6 @@
 from collections import namedtuple
 
+import numpy as np
 import pytest
 import torch
 from torch import nn
@@ -230,6 +231,17 @@ def test_adaptive_mode_falls_back_to_cond_when_the_instruction_says_nothing():
     ratio = (cond - null).norm(dim=1) / cond.norm(dim=1)
     assert torch.all(ratio > 0.05)
     torch.testing.assert_close(steered(strong), lin(cond, null, 3.0))
+    # 0 < ratio < tau: the steering is scaled by ratio / tau toward the identity, sample by sample
+    strong["state"][: len(ratio) // 2] *= 4.0  # larger ||cond||: a smaller ratio for half the batch
+    with torch.no_grad():
+        cond, null = reference(policy, strong, 3.0)
+    ratio = (cond - null).norm(dim=1) / cond.norm(dim=1)
+    tau = float(ratio.max()) * 1.5
+    assert torch.all((ratio > 0) & (ratio < tau)) and ratio.min() < ratio.max() / 1.2
+    partial = ResidualSteering(policy, gamma=3.0, adaptive=tau)(strong)
+    gamma = (1.0 + (3.0 - 1.0) * ratio / tau)[:, None]
+    torch.testing.assert_close(partial, null + gamma * (cond - null))
+    assert not torch.allclose(partial, lin(cond, null, 3.0)) and not torch.allclose(partial, cond)
 
 
 def _small_flow(cls=FlowPolicy):
@@ -350,3 +362,16 @@ def test_the_steering_is_a_residual_steering_and_keeps_the_policy_attributes():
     assert steered.rule.gamma == 2.0 and steered.to_action == policy.to_action
     with pytest.raises(TypeError, match="stable-baselines3"):
         steered.predict({"state": torch.zeros(1, 3), "instruction": ["go"]})
+
+
+def test_act_on_a_plain_module_says_what_to_call():
+    class Plain(torch.nn.Module):
+        def forward(self, obs):
+            return torch.zeros(len(obs["instruction"]), 4)
+
+    steered = ResidualSteering(Plain(), gamma=1.5)
+    with pytest.raises(
+        TypeError, match=r"Plain has no act\(\): call the steering as you call the policy, steered\(batch\)"
+    ):
+        steered.act({"state": np.zeros(3), "instruction": "press the button"})
+    assert steered({"state": torch.zeros(2, 3), "instruction": ["a", "b"]}).shape == (2, 4)

@@ -137,3 +137,26 @@ def test_the_sb3_example_trains_on_the_reward_type_it_is_given(reward_type):
     _, reward, *_ = env.step(env.action_space.sample())
     assert env.unwrapped.core.reward_type == reward_type
     assert (reward in (0.0, -1.0)) == (reward_type == "sparse")  # a dense reward is minus a distance
+
+
+def test_the_sb3_example_trains_saves_and_evaluates_plain_and_steered(tmp_path):
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    from stable_baselines3 import PPO
+
+    path = Path(__file__).parents[1] / "examples" / "train_sb3.py"
+    spec = importlib.util.spec_from_file_location("train_sb3_example_run", path)
+    example = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = example
+    spec.loader.exec_module(example)
+    args = example.Args(timesteps=64, n_envs=1, n_steps=64, eval_episodes=1, out=str(tmp_path))
+    summary = example.main(args)
+    model = PPO.load(example.model_path(args), device="cpu")
+    assert model.num_timesteps >= 64  # it learned: PPO's first rollout (n_steps) and update ran
+    fresh = PPO("MultiInputPolicy", example.make_env(args), seed=0, device="cpu",
+                policy_kwargs={"features_extractor_class": example.LanguageFeaturesExtractor})  # fmt: skip
+    trained, untrained = model.policy.state_dict(), fresh.policy.state_dict()
+    assert any(not torch.equal(trained[k], untrained[k]) for k in trained if k.startswith("action_net"))
+    assert set(summary["success"]) == {"plain", "steered_gamma1.5"}
