@@ -125,6 +125,7 @@ def test_tiny_benchmark_writes_rows_report_plots_and_video(tiny_run):
     rows = read_rows(tiny_run / "results.jsonl")
     assert len(rows) == len({r.key for r in rows}) == 168 + 90 + 20  # + the teacher tables' own episodes
     assert all(r.error is None for r in rows)
+    assert all(len(r.actions_digest) == 16 for r in rows)  # what the policy did, so row comparisons can fail
     assert {r.method for r in rows} == {"base", "+RAS", "+MCSI", "+RAS & MCSI"}
     m4 = [r for r in rows if r.perturbation == "M4"]
     assert all(r.perturbation_params == {"p": 0.4} for r in m4)
@@ -188,8 +189,13 @@ def test_kill_9_then_resume_equals_an_uninterrupted_run(tiny_run, tmp_path):
     lines = results.read_text().splitlines()
     assert len(lines) == 168 + 90 + 20  # nothing duplicated
     resumed = read_rows(results)
-    assert comparable(resumed) == comparable(read_rows(tiny_run / "results.jsonl"))
+    assert comparable(resumed) == comparable(read_rows(tiny_run / "results.jsonl"))  # actions' digests included
     assert comparable([r for r in resumed if r.key in {q.key for q in partial}]) == comparable(partial)
+    # the policies of the resumed run are those of the uninterrupted one, to the byte
+    trained = sorted(p.relative_to(tiny_run) for p in (tiny_run / "policies").glob("*/*/model.safetensors"))
+    assert len(trained) == len(policy_jobs(load_config(TINY)))
+    for path in trained:
+        assert (tmp_path / "killed" / path).read_bytes() == (tiny_run / path).read_bytes(), path
 
 
 def test_eval_of_a_user_module_and_of_a_failing_policy(tmp_path):
@@ -387,8 +393,8 @@ def test_evaluate_and_rss_gym_eval_run_the_same_episodes(tmp_path):
     for label, name, params in (("Origin", "origin", None), ("M2", "mask", {"p": 0.2}), ("M6", "mask", {"p": 0.6})):
         api = evaluate(act, "goal", episodes_per_task=1, perturbation=name, perturbation_params=params, num_envs=5)
         cli_rows = sorted((r for r in rows if r.perturbation == label), key=lambda r: r.task)
-        assert [(e.task, e.seed, e.instruction, e.success, e.steps) for e in api] == [
-            (r.task, r.seed, r.instruction, r.success, r.steps) for r in cli_rows
+        assert [(e.task, e.seed, e.instruction, e.success, e.steps, e.actions_digest) for e in api] == [
+            (r.task, r.seed, r.instruction, r.success, r.steps, r.actions_digest) for r in cli_rows
         ]
     m2, m6 = (sorted(r.seed for r in rows if r.perturbation == p) for p in ("M2", "M6"))
     assert m2 != m6  # parameters are part of the episode's identity
@@ -438,7 +444,7 @@ def test_evaluate_rss_gym_eval_and_the_benchmark_give_the_same_rows(tiny_run, tm
         for gamma in (1.0, 1.5)
         for name, params in (("origin", None), ("mask", {"p": 0.4}))
         for row in evaluate(actor.act_fn(gamma), "goal", episodes_per_task=1, perturbation=name,
-                            perturbation_params=params, num_envs=4)
+                            perturbation_params=params, num_envs=10)
     ]  # fmt: skip
 
     def outcome(r, gamma=None):
@@ -447,7 +453,15 @@ def test_evaluate_rss_gym_eval_and_the_benchmark_give_the_same_rows(tiny_run, tm
 
     assert len(bench) == 40 and {r.perturbation_spec for r in bench} == {"origin", "mask:p=0.4"}
     assert sorted(map(outcome, bench)) == sorted(map(outcome, cli_rows)) == sorted(outcome(r, g) for r, g in api)
+    # the actions to the bit where the lockstep batches hold the same episodes (the CLI's batch of 10
+    # is one cell; a policy's float results depend on its batch, so the benchmark's units may differ)
+    assert sorted((*outcome(r), r.actions_digest) for r in cli_rows) == sorted(
+        (*outcome(r, g), r.actions_digest) for r, g in api
+    )
     assert len({r.seed for r in bench}) == 20  # the seed is the episode's: the same at every gamma
+    # the digests tell the steered path from the plain one: a wrong steering path cannot pass
+    digest = {(r.task, r.perturbation_spec, r.gamma): r.actions_digest for r in bench}
+    assert all(digest[(t, p, 1.0)] != digest[(t, p, 1.5)] for t, p, g in digest if g == 1.0)
 
 
 def test_the_report_of_rss_gym_eval_shows_every_gamma_its_rows_hold(tmp_path):

@@ -172,7 +172,12 @@ def run_benchmark(
     units = build_units(config, str(policy_dir))
     with ResultsLog(run_dir / "results.jsonl") as results:
         summary = execute(units, results, backend=backend, workers=workers, address=address, progress=progress)
-    timings["eval"] = time.perf_counter() - t0
+    # elapsed, not a sum of the rows' wall_time (which overlap within a unit); a resumed run adds
+    # this session's time to that of the sessions that finished before it
+    earlier = run_dir / "timings.json"
+    timings["eval"] = (
+        time.perf_counter() - t0 + (json.loads(earlier.read_text()).get("eval", 0.0) if earlier.exists() else 0.0)
+    )
     log(f"{summary['episodes']} episodes in {summary['units']} units ({timings['eval']:.0f} s)")
 
     t0 = time.perf_counter()
