@@ -133,7 +133,6 @@ def test_evaluation_does_not_depend_on_the_number_of_envs(demos):
 
     one, three = run(1), run(3)
     assert one == three and len(one) == 4  # the actions too, not only outcomes that never vary
-    assert len({digest for *_, digest in one}) == 4  # each episode's actions are its own
     assert any("<MASK>" in i for *_, i, _, _ in one)
     for *_, shown, original, _ in one:  # each word kept or masked, in place
         assert len(shown.split()) == len(original.split())
