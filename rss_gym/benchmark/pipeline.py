@@ -50,6 +50,11 @@ def prepare_run(run_dir: Path, config: BenchmarkConfig, resume: bool) -> dict:
             diff = sorted(k for k in set(old) | set(as_dict) if old.get(k) != as_dict.get(k))
             raise ValueError(f"{run_dir} was started with another config (differs in {diff}); resume it with that one")
         return json.loads((run_dir / "run.json").read_text())
+    other = [run_dir / n for n in ("results.jsonl", "run.json", "report.md", "policies") if (run_dir / n).exists()]
+    if other:  # e.g. an `rss-gym eval` run: its rows must not be mixed with the benchmark's
+        raise FileExistsError(
+            f"{other[0]} exists and {run_dir} holds no benchmark run; choose another --name or --runs"
+        )
     run_dir.mkdir(parents=True, exist_ok=True)
     ex = config.experiments
     meta = {
@@ -177,7 +182,12 @@ def run_benchmark(
     units = build_units(config, str(policy_dir))
     with ResultsLog(run_dir / "results.jsonl") as results:
         summary = execute(units, results, backend=backend, workers=workers, address=address, progress=progress)
-    timings["eval"] = time.perf_counter() - t0
+    # elapsed, not a sum of the rows' wall_time (which overlap within a unit); a resumed run adds
+    # this session's time to that of the sessions that finished before it
+    earlier = run_dir / "timings.json"
+    timings["eval"] = (
+        time.perf_counter() - t0 + (json.loads(earlier.read_text()).get("eval", 0.0) if earlier.exists() else 0.0)
+    )
     log(f"{summary['episodes']} episodes in {summary['units']} units ({timings['eval']:.0f} s)")
 
     t0 = time.perf_counter()
