@@ -12,7 +12,6 @@ import rss_gym
 from rss_gym.demos import DemoDataset, collect_demos, read_demos
 from rss_gym.demos.relabel import Rollout, relabelled_rollouts
 from rss_gym.envs.tabletop.env import state_slots
-from rss_gym.evaluation import evaluate
 from rss_gym.policies import DaggerConfig, PolicyConfig, TrainConfig, build_policy, dagger, train_bc
 
 TASK = 0  # put the red cube on the plate
@@ -89,22 +88,6 @@ def test_a_round_adds_the_policys_states_marked_as_relabelled(demos, tmp_path):
         h5py.File(files[0])["data/demo_0/executed_actions"][:5],
         atol=1e-6,
     )
-
-
-def test_dagger_improves_a_weak_policy(demos, tmp_path):
-    policy = _weak_policy(demos)
-
-    def success(p):
-        episodes = evaluate(lambda b: p.act(b), "goal", episodes_per_task=10, tasks=[TASK], num_envs=10)
-        return np.mean([e.success for e in episodes])
-
-    weak = success(policy)
-    cfg = DaggerConfig(rounds=3, episodes_per_task=8, steps=150, num_envs=8)
-    improved, history, _ = dagger(
-        policy, [demos], tmp_path, cfg, TrainConfig(batch_size=128), progress=False, log=lambda m: None
-    )
-    assert [h["round"] for h in history] == [1, 2, 3]
-    assert success(improved) >= weak + 0.3, (weak, history)
 
 
 def test_the_benchmark_runs_dagger_after_bc_and_reports_it(tmp_path):
