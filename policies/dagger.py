@@ -18,9 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from rss_gym.demos.dataset import DemoDataset
-from rss_gym.demos.hdf5 import env_args, read_demos, write_demos
-from rss_gym.demos.relabel import DAGGER_INIT_OFFSET, Rollout, relabelled_rollouts
-from rss_gym.envs.tabletop.env import state_layout
+from rss_gym.demos.hdf5 import env_args, read_demos
+from rss_gym.demos.relabel import DAGGER_INIT_OFFSET, Rollout, relabelled_rollouts, write_relabelled
 from rss_gym.language.teachers import Teacher
 from rss_gym.policies.base import LanguagePolicy
 from rss_gym.policies.checkpoint import build_policy
@@ -70,24 +69,20 @@ def dagger(
     samples added) and the files written.
     """
     cfg = config or DaggerConfig()
-    train = replace(
-        train or TrainConfig(), steps=cfg.steps, warmup=min((train or TrainConfig()).warmup, cfg.steps // 10)
-    )
+    train = train or TrainConfig()
+    train = replace(train, steps=cfg.steps, warmup=min(train.warmup, cfg.steps // 10))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     demos = [Path(d) for d in demos]
     tasks: dict[str, list[int]] = {}
-    args: dict[str, dict] = {}
     for path in demos:
         recorded = env_args(path)
         suite = recorded.get("suite")
         if suite is None:
             raise ValueError(f"{path}: DAgger needs demonstrations of a Tabletop suite (its expert labels any state)")
-        args[suite] = {k: v for k, v in recorded.items() if k in ("suite", "env_id", "obs_mode", "image_size")}
-        found = sorted({d.task_index for d in read_demos(path, obs_keys=())})
-        tasks[suite] = sorted(set(tasks.get(suite, [])) | set(found))
-    obs_mode = next(iter(args.values())).get("obs_mode", "state")
-    image_size = next(iter(args.values())).get("image_size", 128)
+        found = {d.task_index for d in read_demos(path, obs_keys=())}
+        tasks[suite] = sorted(set(tasks.get(suite, [])) | found)
+    obs_mode, image_size = recorded.get("obs_mode", "state"), recorded.get("image_size", 128)
     horizon = policy.config.horizon
     written: list[Path] = []
     history: list[dict] = []
@@ -117,22 +112,19 @@ def dagger(
             runs = relabelled_rollouts(
                 policy.act, jobs, cfg.num_envs, obs_mode, image_size, attrs={"round": r}, progress=progress
             )
-            layout = state_layout() if "state" in obs_mode else None
             for s, path in paths.items():
                 mine = [run for run in runs if run.job.suite == s]
                 success[s] = float(np.mean([run.success for run in mine]))
                 samples += sum(run.length for run in mine)
-                write_demos(path, mine, {**args[s], "noise": 0.0, "dagger": plan}, layout)
+                write_relabelled(path, mine, s, plan, obs_mode, image_size)
         written += paths.values()
         pooled = float(np.mean(list(success.values())))
         log(
             f"DAgger round {r + 1}/{cfg.rounds}: rollout success {pooled:.1%} (beta {beta:g}), {samples} states labelled"
         )
         data = DemoDataset([*demos, *written], obs_keys=policy.obs_keys, action_horizon=horizon)
-        if cfg.mode == "retrain":
-            learner = build_policy(policy.config)
-        else:  # a trainable copy of the current weights (the EMA model train_bc returns is frozen)
-            learner = build_policy(policy.config)
+        learner = build_policy(policy.config)
+        if cfg.mode == "finetune":  # a trainable copy of the current weights (the EMA model train_bc returns is frozen)
             learner.load_state_dict(policy.state_dict())
         round_train = replace(train, seed=train.seed + r + 1)
         policy, losses = train_bc(learner, data, round_train, teacher=teacher, progress=progress)

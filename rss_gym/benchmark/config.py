@@ -76,6 +76,10 @@ class Dagger:
     beta: float  # probability of executing the expert's action in round 1 (times beta_decay each round)
     beta_decay: float
 
+    def to_config(self) -> DaggerConfig:
+        """The library's :class:`DaggerConfig` of these rounds (which checks the values)."""
+        return DaggerConfig(**dataclasses.asdict(self))
+
 
 @dataclass(frozen=True)
 class Eval:
@@ -293,9 +297,8 @@ def validate(config: BenchmarkConfig) -> None:
         if value not in valid:
             raise ValueError(f"unknown policy.{key} {value!r}; valid: {list(valid)}")
     if config.dagger is not None:
-        d = config.dagger
         try:
-            DaggerConfig(d.rounds, d.episodes_per_task, d.beta, d.beta_decay, d.mode, d.steps)
+            config.dagger.to_config()
         except ValueError as e:
             raise ValueError(f"config key 'dagger': {e}") from None
     if config.eval.gamma <= 1.0:

@@ -32,7 +32,7 @@ from rss_gym.evaluation.results import EpisodeRow, ResultsLog, read_rows
 from rss_gym.evaluation.rollouts import episode
 from rss_gym.language.rewrite_sources import GRAMMAR, rewrite_source, source_teacher
 from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, load_policy, save_policy, train_bc
-from rss_gym.policies.dagger import DaggerConfig, dagger
+from rss_gym.policies.dagger import dagger
 from rss_gym.tasks import suite as get_suite
 
 
@@ -133,10 +133,9 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: Be
     dagger_history = []
     if config.dagger is not None and job.suite == SHARED:
         # DAgger after BC: the policy's own rollouts, labelled by the expert, in the run's dagger/<name>/
-        d = config.dagger
-        rounds = DaggerConfig(d.rounds, d.episodes_per_task, d.beta, d.beta_decay, d.mode, d.steps)
+        rollouts = policy_dir.parent / "dagger" / job.name
         policy, dagger_history, _ = dagger(
-            policy, demos, policy_dir.parent / "dagger" / job.name, rounds, cfg, teacher, progress, log=lambda m: None
+            policy, demos, rollouts, config.dagger.to_config(), cfg, teacher, progress, log=lambda m: None
         )
     meta = {
         "job": asdict(job),

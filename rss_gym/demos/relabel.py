@@ -141,6 +141,16 @@ def relabelled_rollouts(
     return runs  # type: ignore[return-value]
 
 
+def write_relabelled(
+    path: str | Path, runs: Sequence[DemoRun], suite: str, plan: dict, obs_mode: str = "state", image_size: int = 128
+) -> int:
+    """Write a suite's relabelled ``runs`` to ``path`` (``write_demos``), with how they were
+    collected (``plan``: beta, episodes per task, seed, ...) as the file's ``env_args["dagger"]``."""
+    s = get_suite(suite)
+    env_args = {"suite": s.name, "env_id": s.env_id, "noise": 0.0, "obs_mode": obs_mode, "image_size": image_size}
+    return write_demos(path, runs, {**env_args, "dagger": plan}, state_layout() if "state" in obs_mode else None)
+
+
 def collect_relabelled(
     act: ActFn,
     suite: str,
@@ -163,9 +173,8 @@ def collect_relabelled(
     task_ids = [t.index for t in s.tasks] if tasks is None else list(tasks)
     jobs = [Rollout(s.name, t, first_init_state + k, beta, seed) for t in task_ids for k in range(episodes_per_task)]
     runs = relabelled_rollouts(act, jobs, num_envs, obs_mode, image_size, progress=progress)
-    env_args = {"suite": s.name, "env_id": s.env_id, "noise": 0.0, "obs_mode": obs_mode, "image_size": image_size}
-    env_args["dagger"] = {"beta": beta, "episodes_per_task": episodes_per_task, "seed": seed}
-    n = write_demos(out, runs, env_args, state_layout() if "state" in obs_mode else None)
+    plan = {"beta": beta, "episodes_per_task": episodes_per_task, "seed": seed}
+    n = write_relabelled(out, runs, s.name, plan, obs_mode, image_size)
     return {
         "path": str(out),
         "rollouts": n,

@@ -38,6 +38,37 @@ def holds(model: mujoco.MjModel, data: mujoco.MjData, fingers: tuple[int, int], 
     return fingers[0] in touching and fingers[1] in touching
 
 
+class Fingers:
+    """The two fingers of the Fetch gripper in ``model`` (gymnasium-robotics' names, which the
+    Tabletop scene keeps): their opening, closing speed and whether they hold a body."""
+
+    def __init__(self, model: mujoco.MjModel):
+        def body(side: str) -> int:
+            return mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"robot0:{side}_gripper_finger_link")
+
+        joints = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"robot0:{s}_gripper_finger_joint") for s in "lr"]
+        self.model, self.bodies = model, (body("l"), body("r"))
+        self.qpos, self.dofs = model.jnt_qposadr[joints], model.jnt_dofadr[joints]
+
+    def width(self, data: mujoco.MjData) -> float:
+        """The opening (m, the sum of both fingers' positions)."""
+        return float(data.qpos[self.qpos[0]] + data.qpos[self.qpos[1]])
+
+    def speed(self, data: mujoco.MjData) -> float:
+        """How fast the fingers close or open (m/s, the sum over both)."""
+        return float(abs(data.qvel[self.dofs].sum()))
+
+    def touch(self, data: mujoco.MjData, body: int) -> bool:
+        """Whether both fingers touch ``body`` (:func:`holds`)."""
+        return holds(self.model, data, self.bodies, body)
+
+    def carrying(self, data: mujoco.MjData, body: int, lifted: bool) -> bool:
+        """Whether ``body`` sits firmly in the hand: both fingers touch it and they have stopped
+        closing, or it is off its resting place already (``lifted``). Lifting at the first touch,
+        while the fingers still close, squeezes a can out."""
+        return self.touch(data, body) and (lifted or self.speed(data) < SETTLED)
+
+
 def travel(grip: np.ndarray, target: np.ndarray, gripper: float, clear_z: float = -np.inf) -> np.ndarray:
     """The action taking the hand to ``target``: while it is away from ``target`` in xy it keeps at
     least ``clear_z`` (the height that clears what stands near the hand), rising straight up first

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 
 from rss_gym.envs.scripted_expert import ScriptedExpert
-from rss_gym.envs.skills import CLOSE, HOLD, SETTLED, PushSkill, holds, move, reach_and_grasp
+from rss_gym.envs.skills import CLOSE, HOLD, Fingers, PushSkill, move, reach_and_grasp
 
 EXPERT_BASES = ("FetchReach", "FetchPush", "FetchPickAndPlace")  # FetchSlide: a throw the arm cannot repeat reliably
 
@@ -20,13 +20,8 @@ class FetchExpert(ScriptedExpert):
             raise TypeError(f"no scripted expert for {base}; experts exist for: {list(EXPERT_BASES)}")
         self.base, self.kind = fetch.unwrapped, base
         self.pusher = PushSkill(push_height=0.0, safe_height=0.08, done_distance=0.01)
-        m = self.base.model
-        self._fingers = tuple(
-            mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"robot0:{s}_gripper_finger_link") for s in "lr"
-        )
-        joints = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"robot0:{s}_gripper_finger_joint") for s in "lr"]
-        self._finger_qpos, self._finger_dofs = m.jnt_qposadr[joints], m.jnt_dofadr[joints]
-        self._object = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object0") if base != "FetchReach" else -1
+        self.fingers = Fingers(self.base.model)
+        self._object = mujoco.mj_name2id(self.base.model, mujoco.mjtObj.mjOBJ_BODY, "object0")
         super().__init__(noise, seed)
 
     def _site(self, name: str) -> np.ndarray:
@@ -40,17 +35,9 @@ class FetchExpert(ScriptedExpert):
         elif self.kind == "FetchPush":
             action = self.pusher.act(grip, self._site("object0"), goal[:2])
         else:
-            obj = self._site("object0")
-            touching = holds(self.base.model, self.base.data, self._fingers, self._object)
-            lifted = obj[2] > self.base.height_offset + 0.01
-            if touching and (lifted or self._finger_speed() < SETTLED):
+            obj, data = self._site("object0"), self.base.data
+            if self.fingers.carrying(data, self._object, lifted=obj[2] > self.base.height_offset + 0.01):
                 action = move(grip, goal + (grip - obj), CLOSE)
             else:
-                action = reach_and_grasp(grip, obj, self._finger_width(), touching)
+                action = reach_and_grasp(grip, obj, self.fingers.width(data), self.fingers.touch(data, self._object))
         return self.noisy(action)
-
-    def _finger_width(self) -> float:
-        return float(self.base.data.qpos[self._finger_qpos].sum())
-
-    def _finger_speed(self) -> float:
-        return float(abs(self.base.data.qvel[self._finger_dofs].sum()))

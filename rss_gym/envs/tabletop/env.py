@@ -13,7 +13,7 @@ import numpy as np
 from gymnasium import spaces
 
 from rss_gym.envs.renderers import open_renderer
-from rss_gym.envs.skills import holds
+from rss_gym.envs.skills import Fingers
 from rss_gym.envs.tabletop import conditions
 from rss_gym.envs.tabletop.expert import TabletopExpert
 from rss_gym.envs.tabletop.layout import Layout, sample_layout
@@ -176,15 +176,7 @@ class TabletopEnv(gym.Env):
         self._light_geom = {n: name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"{n}:light") for n in self._cap_body}
         self._grip_site = name2id(m, mujoco.mjtObj.mjOBJ_SITE, "robot0:grip")
         self._gripper_body = name2id(m, mujoco.mjtObj.mjOBJ_BODY, "robot0:gripper_link")
-        self._finger_bodies = tuple(
-            name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"robot0:{s}_gripper_finger_link") for s in "lr"
-        )
-        self._finger_dofs = [
-            m.jnt_dofadr[name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"robot0:{s}_gripper_finger_joint")] for s in "lr"
-        ]
-        self._finger_qpos = [
-            m.jnt_qposadr[name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"robot0:{s}_gripper_finger_joint")] for s in "lr"
-        ]
+        self.fingers = Fingers(m)
         # The state's zone rows: the suite's zones in their place, the others zeros.
         self._zone_rows = np.array([i for i, z in enumerate(STATE_ZONES) if z in self.suite.zones], dtype=int)
         self._zones = np.zeros((len(STATE_ZONES), 3))
@@ -217,7 +209,7 @@ class TabletopEnv(gym.Env):
         return self.data.site_xpos[self._grip_site]
 
     def finger_width(self) -> float:
-        return float(self.data.qpos[self._finger_qpos[0]] + self.data.qpos[self._finger_qpos[1]])
+        return self.fingers.width(self.data)
 
     def grip_displacement(self) -> np.ndarray:
         """How far the hand moved in the last step (m; the state's velocity times the step's duration)."""
@@ -225,11 +217,13 @@ class TabletopEnv(gym.Env):
 
     def holds(self, name: str) -> bool:
         """Whether the object ``name`` sits in the hand: both fingers touch it."""
-        return holds(self.model, self.data, self._finger_bodies, self._body[name])
+        return self.fingers.touch(self.data, self._body[name])
 
-    def finger_speed(self) -> float:
-        """How fast the fingers close or open (m/s, the sum over both)."""
-        return float(abs(self.data.qvel[self._finger_dofs].sum()))
+    def carrying(self, name: str) -> bool:
+        """Whether ``name`` sits firmly in the hand (:meth:`Fingers.carrying`): it is off the table top
+        or the fingers have closed on it."""
+        lifted = self.pos(name)[2] > TABLE_TOP + object_spec(name).rest_height + 0.01
+        return self.fingers.carrying(self.data, self._body[name], lifted)
 
     def clearance(self, radius: float = 0.1, margin: float = 0.03) -> float:
         """The height that clears every object standing within ``radius`` of the hand in xy (the
@@ -432,7 +426,7 @@ class TabletopEnv(gym.Env):
         self._prev_grip = self.grip_pos().copy()
         d.mocap_pos[0] = d.xpos[self._gripper_body] + action[:3] * MAX_DELTA
         d.mocap_quat[0] = DOWN_QUAT
-        for i, adr in enumerate(self._finger_qpos):
+        for i, adr in enumerate(self.fingers.qpos):
             d.ctrl[i] = d.qpos[adr] + action[3]
         # The last substep apart, so that get_state can hand out the state before it: the
         # observation's positions are those MuJoCo computed at the start of that substep.

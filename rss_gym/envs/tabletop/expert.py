@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from rss_gym.envs.scripted_expert import ScriptedExpert
-from rss_gym.envs.skills import CLOSE, HOVER, OPEN, SETTLED, PushSkill, move, reach_and_grasp, travel
+from rss_gym.envs.skills import CLOSE, HOVER, OPEN, PushSkill, move, reach_and_grasp, travel
 from rss_gym.envs.tabletop import conditions
 from rss_gym.envs.tabletop.scene import TABLE_TOP, object_spec
 
@@ -31,7 +31,6 @@ class _PickPlace:
     def __init__(self, env: TabletopEnv, obj: str, dest: str):
         self.env, self.obj, self.dest = env, obj, dest
         spec, dspec = object_spec(obj), object_spec(dest)
-        self.rest = spec.rest_height
         self.release_above = spec.rest_height + (dspec.top_height if dspec.graspable else 0.006) + 0.012
         if dspec.kind == "plate":
             self.release_above = spec.rest_height + dspec.top_height + 0.012
@@ -41,9 +40,7 @@ class _PickPlace:
         grip, obj, dest = e.grip_pos(), e.pos(self.obj), e.pos(self.dest)
         goal_z = dest[2] + self.release_above
         # In the hand: the fingers touch it and have closed (or it is off its resting place already).
-        lifted = obj[2] > TABLE_TOP + self.rest + 0.01
-        touching = e.holds(self.obj)
-        if touching and (lifted or e.finger_speed() < SETTLED):
+        if e.carrying(self.obj):
             held = grip - obj  # where the object sits in the hand; aim the object, not the hand
             target_xy = dest[:2] + held[:2]
             off = np.linalg.norm(target_xy - grip[:2])
@@ -63,7 +60,7 @@ class _PickPlace:
         if at_dest and not conditions.is_released(e, self.obj):
             return move(grip, grip, OPEN)
         stalled = e.grip_displacement()[2] > -0.001
-        return reach_and_grasp(grip, obj, e.finger_width(), touching, e.clearance(), stalled)
+        return reach_and_grasp(grip, obj, e.finger_width(), e.holds(self.obj), e.clearance(), stalled)
 
 
 class _Press:
