@@ -45,6 +45,9 @@ class Args:
     null_instruction: str = "token"  # token (learned null, not any text) | empty ("" is the null)
     pointer: bool = True  # attention from the instruction over the state's objects (state obs only)
     demos: str = ""  # default: runs/demos/<suite>_<n>.hdf5 per suite
+    # comma-separated HDF5 files trained on beside the demonstrations, e.g. relabelled rollouts
+    # from `rss-gym collect --policy` or an earlier run's dagger/<suite>_round<i>.hdf5
+    extra_demos: str = ""
     episodes_per_task: int = 100
     noise: float = 0.1  # the expert's action noise while collecting
     obs_mode: str = "state"  # state | pixels | state+pixels (the policy reads what the demos hold)
@@ -160,7 +163,12 @@ def main(args: Args) -> dict:
         log_dir=str(out / "tensorboard"),
     )
     start = time.perf_counter()
-    policy, history = train_bc(policy, DemoDataset(paths, obs_keys=policy.obs_keys, action_horizon=horizon), cfg)
+    extra = [Path(p.strip()) for p in args.extra_demos.split(",") if p.strip()]
+    missing = [p for p in extra if not p.is_file()]
+    if missing:
+        raise SystemExit(f"--extra-demos: no file {missing[0]}")
+    data = DemoDataset([*paths, *extra], obs_keys=policy.obs_keys, action_horizon=horizon)
+    policy, history = train_bc(policy, data, cfg)
     dagger_history = []
     if args.dagger_rounds:
         dcfg = DaggerConfig(
@@ -172,7 +180,12 @@ def main(args: Args) -> dict:
         )
         policy, dagger_history, _ = dagger(policy, paths, out / "dagger", dcfg, cfg)
     train_seconds = time.perf_counter() - start
-    meta = {"train": asdict(cfg), "demos": [str(p) for p in paths], "history": history, "dagger": dagger_history}
+    meta = {
+        "train": asdict(cfg),
+        "demos": [str(p) for p in [*paths, *extra]],
+        "history": history,
+        "dagger": dagger_history,
+    }
     save_policy(policy, out, meta)
     results = {}
     for name, model in (("base", policy), (f"steered_gamma{args.gamma}", ResidualSteering(policy, gamma=args.gamma))):

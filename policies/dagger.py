@@ -92,12 +92,13 @@ def dagger(
         paths = {s: out / f"{s}_round{r}.hdf5" for s in tasks}
         plan = {"round": r, "beta": beta, "episodes_per_task": cfg.episodes_per_task, "seed": train.seed}
         success, samples = {}, 0
+        for path in paths.values():  # a file there is reused or replaced only if it is this plan's
+            if path.exists() and env_args(path).get("dagger") != plan:
+                raise ValueError(
+                    f"{path} holds DAgger rollouts of another plan ({env_args(path).get('dagger')}, not {plan})"
+                )
         if all(p.exists() for p in paths.values()):  # this round's rollouts, from an interrupted run
             for s, path in paths.items():
-                if env_args(path).get("dagger") != plan:
-                    raise ValueError(
-                        f"{path} holds DAgger rollouts of another plan ({env_args(path).get('dagger')}, not {plan})"
-                    )
                 mine = read_demos(path, obs_keys=())
                 success[s] = float(np.mean([d.success for d in mine]))
                 samples += sum(len(d.actions) for d in mine)

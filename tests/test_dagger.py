@@ -138,3 +138,17 @@ def test_rss_gym_collect_with_a_policy_writes_relabelled_rollouts(demos, tmp_pat
     with h5py.File(out) as f:
         assert json.loads(f["data/demo_0"].attrs["relabelled_by"])["beta"] == 0.2
         assert f["data/demo_0"].attrs["init_state"] == 2000
+
+
+def test_dagger_refuses_a_round_file_of_another_plan_and_leaves_it(demos, tmp_path):
+    from rss_gym.demos.relabel import write_relabelled
+
+    policy = _weak_policy(demos, steps=10)
+    other = tmp_path / "goal_round0.hdf5"
+    runs = relabelled_rollouts(policy.act, [Rollout("goal", TASK, 2000)], num_envs=1)
+    write_relabelled(other, runs, "goal", {"round": 0, "beta": 0.5, "episodes_per_task": 1, "seed": 0})
+    before = other.read_bytes()
+    cfg = DaggerConfig(rounds=1, episodes_per_task=1, steps=5, num_envs=1)
+    with pytest.raises(ValueError, match="goal_round0.hdf5 holds DAgger rollouts of another plan"):
+        dagger(policy, [demos], tmp_path, cfg, TrainConfig(batch_size=32), progress=False, log=lambda m: None)
+    assert other.read_bytes() == before
