@@ -29,6 +29,13 @@ def _metaworld():
     return metaworld
 
 
+@cache
+def _mt10(seed: int):
+    """Meta-World's MT10 benchmark of a seed, built once per process (it takes about 20 s: it
+    makes every task's 50 variations); envs only read its classes and tasks."""
+    return _metaworld().MT10(seed=seed)
+
+
 class MetaWorldMT10LangEnv(gym.Env):
     """``rss_gym/MetaWorldMT10Lang-v0``: observation ``{"state": 39-d, "instruction"}``.
 
@@ -42,9 +49,8 @@ class MetaWorldMT10LangEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 80}
 
     def __init__(self, task: int | str | None = None, seed: int = 0, render_mode: str | None = None):
-        self.mw = _metaworld()
         self.names = list(mt10_tasks())
-        self.benchmark = self.mw.MT10(seed=seed)
+        self.benchmark = _mt10(int(seed))
         self.variations = {n: [t for t in self.benchmark.train_tasks if t.env_name == n] for n in self.names}
         self.fixed = None if task is None else self._index(task)
         self.render_mode = render_mode

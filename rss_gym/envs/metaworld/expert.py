@@ -17,10 +17,8 @@ class MetaWorldExpert(ScriptedExpert):
 
     def __init__(self, env: MetaWorldMT10LangEnv, noise: float = 0.0, seed: int | None = None):
         self.env = env
+        self._policies: dict[str, Any] = {}  # Meta-World's policies are stateless: one per task
         super().__init__(noise, seed)
-
-    def restart(self) -> None:
-        self._policies: dict[str, Any] = {}
 
     def act(self, obs) -> np.ndarray:
         from metaworld.policies import ENV_POLICY_MAP
