@@ -15,6 +15,7 @@ import gymnasium as gym
 from rss_gym import __version__
 from rss_gym.atomic_files import atomic_text, refuse_existing
 from rss_gym.benchmark import EvalRun, load_config, run_benchmark, run_eval
+from rss_gym.benchmark.cost import estimate_run
 from rss_gym.benchmark.report import write_report
 from rss_gym.demos import collect_demos
 from rss_gym.demos.lerobot import export_lerobot
@@ -366,11 +367,15 @@ def paraphrase(
 @click.option("--backend", default="local", show_default=True, type=click.Choice(["local", "ray"]))
 @click.option("--address", default=None, help="Ray cluster address (default: start a local one)")
 @click.option("--workers", default=None, type=COUNT, help="local processes (default: one per core)")
-def benchmark(preset, config_path, name, runs, resume, backend, address, workers) -> None:
+@click.option("--estimate", is_flag=True, help="print the plan and its time estimate on this machine, and run nothing")
+def benchmark(preset, config_path, name, runs, resume, backend, address, workers, estimate) -> None:
     """Collect demos, train base and MCSI policies, evaluate {base, +RAS, +MCSI, +RAS & MCSI}, report."""
 
     overrides = {} if workers is None else {"workers": workers}
     config = load_config(config_path, preset=preset, **overrides)
+    if estimate:
+        click.echo(estimate_run(config).describe())
+        return
     run_dir = Path(runs) / (name or config.preset)
     report = run_benchmark(config, run_dir, resume=resume, backend=backend, address=address, log=click.echo)
     click.echo(f"report: {report}")

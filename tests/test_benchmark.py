@@ -57,8 +57,23 @@ def comparable(rows: list[EpisodeRow]) -> list[EpisodeRow]:
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory) -> Path:
     runs = tmp_path_factory.mktemp("runs")
-    finish(cli("benchmark", "--config", str(TINY), "--name", "tiny", "--runs", str(runs)))
+    out = finish(cli("benchmark", "--config", str(TINY), "--name", "tiny", "--runs", str(runs)))
+    (runs / "tiny.out").write_text(out)
     return runs / "tiny"
+
+
+def test_the_run_prints_its_plan_and_estimate_first_and_records_it_beside_the_stage_times(tiny_run):
+    printed = (tiny_run.parent / "tiny.out").read_text()
+    assert printed.index("estimate on this machine") < printed.index("demos ready")
+    timings = json.loads((tiny_run / "timings.json").read_text())
+    estimate = timings["estimate"]
+    rows = read_rows(tiny_run / "results.jsonl")
+    assert estimate["episodes"] == len(rows) and estimate["policies"] == len(policy_jobs(load_config(TINY)))
+    assert estimate["demos"] == 20 and estimate["train_steps"] == sum(j.steps for j in policy_jobs(load_config(TINY)))
+    # the tiny run's untrained policies fail, so every episode runs to its limit: the high end applies
+    assert all(not r.success for r in rows)
+    actual = sum(timings[k] for k in ("demos", "train", "eval", "videos"))
+    assert 0.5 <= actual / estimate["total_high"] <= 2.0, (actual, estimate["seconds"])
 
 
 def test_config_names_bad_keys_and_values(tmp_path):
@@ -470,3 +485,10 @@ def test_the_report_of_rss_gym_eval_shows_every_gamma_its_rows_hold(tmp_path):
     section = report.split("\n## Steering-coefficient ablation\n")[1].split("\n## ")[0]
     assert "Not run" not in section
     assert all(f"| {g} |" in section for g in ("1.0 (no steering)", "1.5", "2.0"))
+
+
+def test_estimate_prints_the_plan_and_runs_nothing(tmp_path):
+    out = finish(cli("benchmark", "--config", str(TINY), "--name", "planned", "--runs", str(tmp_path), "--estimate"))
+    assert "plan: 20 demonstrations, 9 policies (230 optimizer steps), 278 episodes" in out
+    assert "estimate on this machine, 2 worker(s)" in out
+    assert list(tmp_path.iterdir()) == []

@@ -18,6 +18,7 @@ import torch
 import yaml
 
 from rss_gym.benchmark.config import BenchmarkConfig
+from rss_gym.benchmark.cost import estimate_run
 from rss_gym.benchmark.plan import SHARED, PolicyJob, build_units, find_job, policy_jobs
 from rss_gym.benchmark.report import write_report
 from rss_gym.benchmark.run_files import atomic_json, atomic_text, versions
@@ -162,6 +163,8 @@ def run_benchmark(
     run_dir = Path(run_dir).resolve()
     prepare_run(run_dir, config, resume)
     workers = config.workers
+    estimate = estimate_run(config, workers)  # measured here, before any stage runs
+    log(estimate.describe())
     timings = {}
     t0 = time.perf_counter()
     jobs = policy_jobs(config)
@@ -192,7 +195,9 @@ def run_benchmark(
     t0 = time.perf_counter()
     videos = write_videos(config, run_dir, policy_dir)
     timings["videos"] = time.perf_counter() - t0
-    atomic_json(run_dir / "timings.json", {**timings, "videos_written": videos})
+    # the estimate beside what each stage took (a resumed run's stages count this session only,
+    # but for evaluation, which adds the earlier sessions')
+    atomic_json(run_dir / "timings.json", {**timings, "estimate": estimate.to_dict(), "videos_written": videos})
     return write_report(run_dir)
 
 
