@@ -27,6 +27,7 @@ eval:
   episodes_per_task: 5
   gamma: 1.5
   batch: 10
+dagger: null
 rewrites: {}
 experiments:
   destructive:
