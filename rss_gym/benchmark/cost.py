@@ -21,11 +21,10 @@ import numpy as np
 import torch
 
 from rss_gym.benchmark.config import BenchmarkConfig
-from rss_gym.benchmark.plan import SHARED, build_units, policy_jobs
+from rss_gym.benchmark.plan import SHARED, build_units, demo_suites, policy_config, policy_jobs
 from rss_gym.demos.rollout import DEMO_INIT_OFFSET
-from rss_gym.envs.tabletop.env import state_slots
 from rss_gym.expert import expert
-from rss_gym.policies import PolicyConfig, build_policy
+from rss_gym.policies import build_policy
 from rss_gym.tasks import suite as get_suite
 from rss_gym.wrappers import ResidualSteering
 
@@ -126,7 +125,7 @@ def measure_rates(config: BenchmarkConfig) -> Rates:
     torch.set_num_threads(1)
     try:
         jobs = policy_jobs(config)
-        suites = list(dict.fromkeys(s for j in jobs for s in j.trains_on))
+        suites = demo_suites(jobs)
         expert_step, env_step, length = {}, {}, {}
         for name in suites:
             runs = [_expert_episode(name, t) for t in (0, len(get_suite(name).tasks) - 1)]
@@ -139,22 +138,13 @@ def measure_rates(config: BenchmarkConfig) -> Rates:
             env.reset(seed=0)
             frame = _timed(env.render, 3)
             env.close()
-        p, t, batch = config.policy, config.train, config.eval.batch
-        state_dim = gym.make(get_suite(suites[0]).env_id).observation_space["state"].shape[0]
+        t, batch = config.train, config.eval.batch
+        env = gym.make(get_suite(suites[0]).env_id)
+        state_dim = env.observation_space["state"].shape[0]
+        env.close()
         start = time.perf_counter()
-        policies = {}
-        for head in dict.fromkeys(j.head for j in jobs):
-            policies[head] = build_policy(
-                PolicyConfig(
-                    head=head,
-                    state_dim=state_dim,
-                    horizon=8 if head == "flow" else 1,
-                    text_encoder=p.text_encoder,
-                    hidden=p.hidden,
-                    null_instruction=p.null_instruction,
-                    slots=state_slots() if p.pointer else None,
-                )
-            )
+        heads = dict.fromkeys(j.head for j in jobs)
+        policies = {head: build_policy(policy_config(config, head, state_dim)) for head in heads}
         build = (time.perf_counter() - start) / len(policies)
         rng = np.random.default_rng(0)
         words = ["put", "the", "red", "cube", "on", "plate", "open", "drawer", "push", "bowl"]
@@ -167,7 +157,7 @@ def measure_rates(config: BenchmarkConfig) -> Rates:
             opt = torch.optim.AdamW([q for q in policy.parameters() if q.requires_grad], lr=1e-4)
             n = max(t.batch_size, t.mcsi_batch_size * max(1, t.mcsi_draws))
             obs = {"state": torch.randn(n, state_dim), "instruction": [texts[i % 64] for i in range(n)]}
-            actions = torch.rand(n, 8 if head == "flow" else 1, 4) * 2 - 1  # (batch, horizon, action)
+            actions = torch.rand(n, policy.config.horizon, 4) * 2 - 1  # (batch, horizon, action)
 
             def step(policy=policy, opt=opt, obs=obs, actions=actions):
                 loss = policy.loss(obs, actions).float().mean()
@@ -193,18 +183,19 @@ def estimate_run(config: BenchmarkConfig, workers: int | None = None, rates: Rat
     rates = rates or measure_rates(config)
     workers = workers or config.workers or os.cpu_count() or 1
     jobs = policy_jobs(config)
-    demo_suites = list(dict.fromkeys(s for j in jobs for s in j.trains_on))
-    per_suite = {s: len(get_suite(s).tasks) * config.demos.episodes_per_task for s in demo_suites}
+    suites = demo_suites(jobs)
+    per_suite = {s: len(get_suite(s).tasks) * config.demos.episodes_per_task for s in suites}
     demo_steps = {s: n * rates.demo_length[s] for s, n in per_suite.items()}
-    demos_s = sum(demo_steps[s] * rates.expert_step[s] for s in demo_suites) / workers
+    demos_s = sum(demo_steps[s] * rates.expert_step[s] for s in suites) / workers
     train_s = sum(j.steps * rates.train_step[j.head] + rates.policy_build for j in jobs)
     dagger_s, dagger_steps = 0.0, 0
     if (d := config.dagger) is not None:  # rollouts to the step limit at worst, and the rounds' steps
+        lockstep = d.to_config().num_envs  # rollouts sharing one policy call
         for j in (j for j in jobs if j.suite == SHARED):
             for s in j.trains_on:
                 su = get_suite(s)
                 rollouts = d.rounds * d.episodes_per_task * len(su.tasks)
-                dagger_s += rollouts * su.max_episode_steps * (rates.expert_step[s] + rates.policy_call / 10)
+                dagger_s += rollouts * su.max_episode_steps * (rates.expert_step[s] + rates.policy_call / lockstep)
             dagger_s += d.rounds * d.steps * rates.train_step[j.head]
             dagger_steps += d.rounds * d.steps
     units = build_units(config, "policies")

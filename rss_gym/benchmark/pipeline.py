@@ -19,20 +19,28 @@ import yaml
 
 from rss_gym.benchmark.config import BenchmarkConfig
 from rss_gym.benchmark.cost import estimate_run
-from rss_gym.benchmark.plan import SHARED, PolicyJob, build_units, find_job, policy_jobs
+from rss_gym.benchmark.plan import (
+    SHARED,
+    PolicyJob,
+    action_horizon,
+    build_units,
+    demo_suites,
+    find_job,
+    policy_config,
+    policy_jobs,
+)
 from rss_gym.benchmark.report import write_report
 from rss_gym.benchmark.run_files import atomic_json, atomic_text, versions
 from rss_gym.benchmark.videos import side_by_side
 from rss_gym.demos import collect_demos
 from rss_gym.demos.dataset import DemoDataset
-from rss_gym.envs.tabletop.env import state_slots
 from rss_gym.evaluation.execution import execute
 from rss_gym.evaluation.labels import PERTURBATION_LABELS, perturbation_spec
 from rss_gym.evaluation.policy_source import load_actor
 from rss_gym.evaluation.results import EpisodeRow, ResultsLog, read_rows
 from rss_gym.evaluation.rollouts import episode
 from rss_gym.language.rewrite_sources import GRAMMAR, rewrite_source, source_teacher
-from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, load_policy, save_policy, train_bc
+from rss_gym.policies import TrainConfig, build_policy, load_policy, save_policy, train_bc
 from rss_gym.policies.dagger import dagger
 from rss_gym.tasks import suite as get_suite
 
@@ -94,9 +102,9 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: Be
     out = policy_dir / job.suite / job.name
     if (out / "config.json").exists() and (out / "model.safetensors").exists():
         return out
-    t, p = config.train, config.policy
+    t = config.train
     mcsi = job.training == "mcsi"
-    horizon = 8 if job.head == "flow" else 1
+    horizon = action_horizon(job.head)
     data = DemoDataset(demos, split=job.split, action_horizon=horizon, max_per_task=job.max_per_task)
     # Seeded here, before the weights are drawn: a resumed run that trains only some policies
     # must initialise each exactly as an uninterrupted run does.
@@ -104,18 +112,7 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: Be
     if job.init_from:
         policy = load_policy(policy_dir / job.suite / job.init_from).train()
     else:
-        state_dim = data.demos[0].obs["state"].shape[1]
-        policy = build_policy(
-            PolicyConfig(
-                head=job.head,
-                state_dim=state_dim,
-                horizon=horizon,
-                text_encoder=p.text_encoder,
-                hidden=p.hidden,
-                null_instruction=p.null_instruction,
-                slots=state_slots() if p.pointer else None,  # the same in every suite
-            )
-        )
+        policy = build_policy(policy_config(config, job.head, state_dim=data.demos[0].obs["state"].shape[1]))
     cfg = TrainConfig(
         steps=job.steps,
         batch_size=t.mcsi_batch_size if mcsi else t.batch_size,
@@ -168,7 +165,7 @@ def run_benchmark(
     timings = {}
     t0 = time.perf_counter()
     jobs = policy_jobs(config)
-    suites = dict.fromkeys(s for j in jobs for s in j.trains_on)
+    suites = demo_suites(jobs)
     demos = {s: demos_for(s, config, run_dir, workers, progress) for s in suites}
     timings["demos"] = time.perf_counter() - t0
     log(f"demos ready ({timings['demos']:.0f} s): " + ", ".join(str(p) for p in demos.values()))

@@ -13,9 +13,11 @@ from collections import defaultdict
 from dataclasses import dataclass
 
 from rss_gym.benchmark.config import BenchmarkConfig
+from rss_gym.envs.tabletop.env import state_slots
 from rss_gym.evaluation.labels import DESTRUCTIVE_LABELS, method_label, rewrite_spec
 from rss_gym.evaluation.units import PolicyEpisode, Unit, cell_episodes, chunked, rewrite_tables, with_tables
 from rss_gym.language.rewrite_sources import GRAMMAR
+from rss_gym.policies import PolicyConfig
 from rss_gym.tasks import suite as get_suite
 from rss_gym.tasks import tasks as get_tasks
 
@@ -82,6 +84,30 @@ def policy_jobs(config: BenchmarkConfig) -> list[PolicyJob]:
             for a in o.adapt_steps:
                 add(PolicyJob(s, f"{pre}-{a}", head, training, a, "heldout", pre, o.adapt_demos, a))
     return list(need.values())
+
+
+def demo_suites(jobs: list[PolicyJob]) -> list[str]:
+    """The suites whose demonstrations the policies of ``jobs`` train on, in order."""
+    return list(dict.fromkeys(s for j in jobs for s in j.trains_on))
+
+
+def action_horizon(head: str) -> int:
+    """The actions a policy with ``head`` predicts per step: a chunk of 8 for flow, else one."""
+    return 8 if head == "flow" else 1
+
+
+def policy_config(config: BenchmarkConfig, head: str, state_dim: int) -> PolicyConfig:
+    """The architecture of a freshly trained policy of the run with ``head``."""
+    p = config.policy
+    return PolicyConfig(
+        head=head,
+        state_dim=state_dim,
+        horizon=action_horizon(head),
+        text_encoder=p.text_encoder,
+        hidden=p.hidden,
+        null_instruction=p.null_instruction,
+        slots=state_slots() if p.pointer else None,  # the same in every suite
+    )
 
 
 def shared_suites(config: BenchmarkConfig) -> tuple[str, ...]:
