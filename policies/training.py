@@ -126,7 +126,10 @@ def train_bc(
         else DemoDataset(demos, obs_keys=keys, action_horizon=policy.config.horizon)
     )
     if policy.state_encoder is not None and not policy.state_encoder.fitted:  # fine-tuning keeps its statistics
-        policy.state_encoder.fit(torch.as_tensor(np.concatenate([d.obs["state"] for d in data.demos])).float())
+        # The statistics of the expert's own states: a learner's relabelled rollouts (DAgger) reach far
+        # off them (a can pushed off the table) and would stretch the scale of what the grasp must aim by.
+        expert = [d for d in data.demos if not d.relabelled] or data.demos
+        policy.state_encoder.fit(torch.as_tensor(np.concatenate([d.obs["state"] for d in expert])).float())
         policy.fit_text([d.instruction for d in data.demos])
     hoods = None
     if cfg.mcsi_k > 0:

@@ -1,9 +1,10 @@
 """What a benchmark run will cost on this machine, estimated before it starts.
 
 The plan (demonstrations, optimizer steps, episodes) comes from the config; the rates are
-measured here and now, in a few seconds: the expert stepping each suite's env, the configured
-policy's training step at its batch, its lockstep call at the evaluation batch (plain and
-steered), and a video frame. Evaluation is given as a range, because an episode ends at success:
+measured here and now, in a few seconds: recorded expert demonstrations of each suite, a spawned
+worker's start-up, the env's reset and step, the configured
+policy's training step at its batch, an evaluation step in the lockstep runner at the evaluation
+batch (plain and steered), and a video frame. Evaluation is given as a range, because an episode ends at success:
 from every episode as short as the expert's demonstration to every episode running to the step
 limit (an untrained or failing policy). The pipeline prints the estimate and records it in
 ``timings.json`` beside the measured stage times.
@@ -12,6 +13,8 @@ limit (an untrained or failing policy). The pipeline prints the estimate and rec
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import time
 from collections import Counter
 from dataclasses import asdict, dataclass
@@ -22,7 +25,8 @@ import torch
 
 from rss_gym.benchmark.config import BenchmarkConfig
 from rss_gym.benchmark.plan import SHARED, build_units, demo_suites, policy_config, policy_jobs
-from rss_gym.demos.rollout import DEMO_INIT_OFFSET
+from rss_gym.demos.rollout import DEMO_INIT_OFFSET, DemoJob, run_demo, run_many
+from rss_gym.evaluation.rollouts import EnvPool, episode, run_episodes
 from rss_gym.expert import expert
 from rss_gym.policies import build_policy
 from rss_gym.tasks import suite as get_suite
@@ -33,13 +37,17 @@ from rss_gym.wrappers import ResidualSteering
 class Rates:
     """Per-process costs measured on this machine (seconds)."""
 
-    expert_step: dict[str, float]  # an env step with the expert's action, per suite (demo collection)
+    demo: dict[str, float]  # a recorded demonstration (reset, expert, recording), per suite
     env_step: dict[str, float]  # an env step alone, per suite
+    reset: dict[str, float]  # an episode's reset, per suite
     demo_length: dict[str, float]  # the expert's episode length, per suite (steps)
     train_step: dict[str, float]  # an optimizer step, per head
-    policy_call: float  # one batched policy call at the evaluation batch
-    steered_call: float  # the same, steered (the doubled batch)
-    policy_build: float  # making a policy (the text encoder's weights loaded): a worker's start-up
+    eval_overhead: float  # an evaluation env step's cost beyond the env's own step (its share of the
+    #   batched policy call, the instruction's perturbation and encoding, the lockstep runner)
+    steered_overhead: float  # the same, steered (the doubled batch)
+    policy_build: float  # a process's first policy (the text encoder's weights loaded from disk)
+    policy_load: float  # every further policy of the process (the encoder's weights are cached)
+    worker_start: float  # a spawned worker process importing torch, MuJoCo and the library
     frame: float  # rendering one video frame
 
 
@@ -99,24 +107,49 @@ def _timed(fn, repeats: int) -> float:
 
 
 def _expert_episode(suite_name: str, task: int) -> tuple[int, float, float]:
-    """One expert episode: its length, and the median seconds of a step with and without the expert."""
+    """One expert episode: its length, its reset's seconds and the median seconds of an env step."""
     s = get_suite(suite_name)
     env = gym.make(s.env_id)
+    start = time.perf_counter()
     obs, _ = env.reset(options={"task": task, "init_state": DEMO_INIT_OFFSET})
+    reset = time.perf_counter() - start
     guide = expert(env)
-    with_expert, alone = [], []
+    steps = []
     for _ in range(s.max_episode_steps):
-        t0 = time.perf_counter()
         action = guide.act(obs)
-        t1 = time.perf_counter()
+        t = time.perf_counter()
         obs, _, terminated, truncated, info = env.step(action)
-        t2 = time.perf_counter()
-        with_expert.append(t2 - t0)
-        alone.append(t2 - t1)
+        steps.append(time.perf_counter() - t)
         if terminated or truncated or info.get("is_success"):
             break
     env.close()
-    return len(alone), float(np.median(with_expert)), float(np.median(alone))
+    return len(steps), reset, float(np.median(steps))
+
+
+def _demo_seconds(suite_name: str, task: int, noise: float) -> float:
+    """The seconds of a recorded demonstration as collection runs it (two of them, one env made)."""
+    jobs = [DemoJob(suite_name, task, DEMO_INIT_OFFSET + k, noise=noise) for k in range(2)]
+    start = time.perf_counter()
+    list(run_many(run_demo, jobs, workers=1))
+    return (time.perf_counter() - start) / len(jobs)
+
+
+def _lockstep_step(act, suite_name: str, batch: int, pool: EnvPool) -> float:
+    """The seconds per env step of ``batch`` masked-instruction episodes of the suite run in
+    lockstep by the evaluation's runner (an untrained policy: every episode runs to its limit)."""
+    tasks = len(get_suite(suite_name).tasks)
+    specs = [episode(suite_name, k % tasks, k, "mask:p=0.4") for k in range(batch)]
+    start = time.perf_counter()
+    results = run_episodes(act, specs, num_envs=batch, pool=pool)
+    return (time.perf_counter() - start) / sum(r.steps for r in results)
+
+
+def _worker_start() -> float:
+    """The seconds a fresh interpreter takes to import what a spawned demo or evaluation worker imports."""
+    start = time.perf_counter()
+    code = "import rss_gym.demos.rollout, rss_gym.evaluation.execution"
+    subprocess.run([sys.executable, "-c", code], check=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    return time.perf_counter() - start
 
 
 def measure_rates(config: BenchmarkConfig) -> Rates:
@@ -126,12 +159,15 @@ def measure_rates(config: BenchmarkConfig) -> Rates:
     try:
         jobs = policy_jobs(config)
         suites = demo_suites(jobs)
-        expert_step, env_step, length = {}, {}, {}
+        demo, env_step, reset, length = {}, {}, {}, {}
         for name in suites:
-            runs = [_expert_episode(name, t) for t in (0, len(get_suite(name).tasks) - 1)]
+            ends = (0, len(get_suite(name).tasks) - 1)  # the first and last task
+            runs = [_expert_episode(name, t) for t in ends]
             length[name] = float(np.mean([r[0] for r in runs]))
-            expert_step[name] = float(np.mean([r[1] for r in runs]))
+            reset[name] = float(np.mean([r[1] for r in runs]))
             env_step[name] = float(np.mean([r[2] for r in runs]))
+            demo[name] = float(np.mean([_demo_seconds(name, t, config.demos.noise) for t in ends]))
+        worker_start = _worker_start()
         frame, v = 0.0, config.videos
         if v and v.count:
             env = gym.make(get_suite(v.suite).env_id, render_mode="rgb_array", render_size=(v.size, v.size))
@@ -142,10 +178,12 @@ def measure_rates(config: BenchmarkConfig) -> Rates:
         env = gym.make(get_suite(suites[0]).env_id)
         state_dim = env.observation_space["state"].shape[0]
         env.close()
-        start = time.perf_counter()
-        heads = dict.fromkeys(j.head for j in jobs)
-        policies = {head: build_policy(policy_config(config, head, state_dim)) for head in heads}
-        build = (time.perf_counter() - start) / len(policies)
+        policies, builds = {}, []
+        for head in [*dict.fromkeys(j.head for j in jobs), jobs[0].head]:
+            start = time.perf_counter()
+            policies[head] = build_policy(policy_config(config, head, state_dim))
+            builds.append(time.perf_counter() - start)
+        build, load = builds[0], float(np.median(builds[1:]))
         rng = np.random.default_rng(0)
         words = ["put", "the", "red", "cube", "on", "plate", "open", "drawer", "push", "bowl"]
         texts = [" ".join(rng.choice(words, 6)) for _ in range(64)]
@@ -169,11 +207,13 @@ def measure_rates(config: BenchmarkConfig) -> Rates:
             train_step[head] = _timed(step, 3)
         torch.set_num_threads(1)
         policy = next(iter(policies.values())).eval()
-        obs = {"state": np.random.default_rng(0).normal(size=(batch, state_dim)), "instruction": texts[:batch]}
-        plain = _timed(lambda: policy.act(obs), 5)
+        first, pool = suites[0], EnvPool()
         steered = ResidualSteering(policy, gamma=config.eval.gamma)
-        steered_call = _timed(lambda: policy.act(obs, model=steered), 5)
-        return Rates(expert_step, env_step, length, train_step, plain, steered_call, build, frame)
+        _lockstep_step(policy.act, first, batch, pool)  # makes the envs
+        plain = _lockstep_step(policy.act, first, batch, pool) - env_step[first]
+        steered_step = _lockstep_step(lambda obs: policy.act(obs, model=steered), first, batch, pool) - env_step[first]
+        pool.close()
+        return Rates(demo, env_step, reset, length, train_step, plain, steered_step, build, load, worker_start, frame)
     finally:
         torch.set_num_threads(threads)
 
@@ -186,8 +226,8 @@ def estimate_run(config: BenchmarkConfig, workers: int | None = None, rates: Rat
     suites = demo_suites(jobs)
     per_suite = {s: len(get_suite(s).tasks) * config.demos.episodes_per_task for s in suites}
     demo_steps = {s: n * rates.demo_length[s] for s, n in per_suite.items()}
-    demos_s = sum(demo_steps[s] * rates.expert_step[s] for s in suites) / workers
-    train_s = sum(j.steps * rates.train_step[j.head] + rates.policy_build for j in jobs)
+    demos_s = sum(n * rates.demo[s] for s, n in per_suite.items()) / workers + rates.worker_start
+    train_s = rates.policy_build + sum(j.steps * rates.train_step[j.head] + rates.policy_load for j in jobs)
     dagger_s, dagger_steps = 0.0, 0
     if (d := config.dagger) is not None:  # rollouts to the step limit at worst, and the rounds' steps
         lockstep = d.to_config().num_envs  # rollouts sharing one policy call
@@ -195,7 +235,9 @@ def estimate_run(config: BenchmarkConfig, workers: int | None = None, rates: Rat
             for s in j.trains_on:
                 su = get_suite(s)
                 rollouts = d.rounds * d.episodes_per_task * len(su.tasks)
-                dagger_s += rollouts * su.max_episode_steps * (rates.expert_step[s] + rates.policy_call / lockstep)
+                expert_step = rates.demo[s] / rates.demo_length[s]  # a step with the expert's label, recorded
+                policy_share = rates.eval_overhead * config.eval.batch / lockstep  # the call, at the rollouts' width
+                dagger_s += rollouts * su.max_episode_steps * (expert_step + policy_share)
             dagger_s += d.rounds * d.steps * rates.train_step[j.head]
             dagger_steps += d.rounds * d.steps
     units = build_units(config, "policies")
@@ -206,13 +248,15 @@ def estimate_run(config: BenchmarkConfig, workers: int | None = None, rates: Rat
     steps_max = 0
     for (s, steered), n in episodes.items():
         su = get_suite(s)
-        call = (rates.steered_call if steered else rates.policy_call) / config.eval.batch
-        step = rates.env_step.get(s, np.mean(list(rates.env_step.values()))) + call
+        overhead = rates.steered_overhead if steered else rates.eval_overhead
+        step = rates.env_step.get(s, np.mean(list(rates.env_step.values()))) + overhead
         short = rates.demo_length.get(s, su.max_episode_steps)
-        low += n * short * step
-        high += n * su.max_episode_steps * step
+        reset = rates.reset.get(s, np.mean(list(rates.reset.values())))
+        low += n * (short * step + reset)
+        high += n * (su.max_episode_steps * step + reset)
         steps_max += n * su.max_episode_steps
-    startup = rates.policy_build + 2.0  # a worker imports torch and the library, then loads its policies
+    # A worker imports torch and the library, then loads the policies of its units (at worst all of them).
+    startup = rates.worker_start + rates.policy_build + len({u.source for u in units}) * rates.policy_load
     eval_low, eval_high = low / workers + startup, high / workers + startup
     v = config.videos
     videos_s = 0.0
