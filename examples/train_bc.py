@@ -65,9 +65,9 @@ class Args:
     # action and training on demos + labelled rollouts (0: none); see rss_gym.policies.dagger.
     dagger_rounds: int = 0
     dagger_episodes: int = 10  # rollouts per task and round
-    dagger_steps: int = 2000  # training steps per round
-    dagger_mode: str = "finetune"  # finetune | retrain
-    dagger_beta: float = 0.0  # probability of executing the expert's action in round 1 (halved each round)
+    dagger_steps: int = 0  # training steps per round (0: --steps)
+    dagger_mode: str = "retrain"  # retrain | finetune
+    dagger_beta: float = 0.5  # probability of executing the expert's action in round 1 (halved each round)
     seed: int = 0
     threads: int = 0  # torch threads (0: one per core)
     out: str = ""  # default: runs/bc/<suite>_<head>[_mcsi<k>]
@@ -99,6 +99,24 @@ OUTPUTS = ("config.json", "model.safetensors", "results.json")  # what a run wri
 def out_dir(args: Args, suites: list[str]) -> Path:
     name = "all" if args.suite == "all" else "+".join(suites)
     return Path(args.out or f"runs/bc/{name}_{args.head}" + (f"_mcsi{args.mcsi_k}" if args.mcsi_k else ""))
+
+
+def success(args: Args, policy, model, suites: list[str]) -> dict[str, float]:
+    """Success of ``policy`` run through ``model`` (itself, or a steering wrapper) per suite."""
+    rates = {}
+    for suite in suites:
+        episodes = evaluate(
+            lambda batch: policy.act(batch, model=model),
+            suite,
+            episodes_per_task=args.eval_episodes,
+            perturbation=args.perturbation,
+            seed=args.seed,
+            obs_mode=args.obs_mode,
+            image_size=args.image_size,
+            num_envs=10,
+        )
+        rates[suite] = float(np.mean([e.success for e in episodes]))
+    return rates
 
 
 def main(args: Args) -> dict:
@@ -169,12 +187,14 @@ def main(args: Args) -> dict:
         raise SystemExit(f"--extra-demos: no file {missing[0]}")
     data = DemoDataset([*paths, *extra], obs_keys=policy.obs_keys, action_horizon=horizon)
     policy, history = train_bc(policy, data, cfg)
-    dagger_history = []
+    dagger_history, before_dagger = [], {}
     if args.dagger_rounds:
+        # the BC policy on the evaluation's own episodes: what DAgger's rounds are measured against
+        before_dagger = {f"{s}/base": rate for s, rate in success(args, policy, policy, suites).items()}
         dcfg = DaggerConfig(
             rounds=args.dagger_rounds,
             episodes_per_task=args.dagger_episodes,
-            steps=args.dagger_steps,
+            steps=args.dagger_steps or None,
             mode=args.dagger_mode,
             beta=args.dagger_beta,
         )
@@ -187,28 +207,25 @@ def main(args: Args) -> dict:
         "dagger": dagger_history,
     }
     save_policy(policy, out, meta)
-    results = {}
-    for name, model in (("base", policy), (f"steered_gamma{args.gamma}", ResidualSteering(policy, gamma=args.gamma))):
-        for suite in suites:
-            episodes = evaluate(
-                lambda batch, m=model: policy.act(batch, model=m),
-                suite,
-                episodes_per_task=args.eval_episodes,
-                perturbation=args.perturbation,
-                seed=args.seed,
-                obs_mode=args.obs_mode,
-                image_size=args.image_size,
-                num_envs=10,
-            )
-            results[f"{suite}/{name}"] = float(np.mean([e.success for e in episodes]))
+    results = {
+        f"{suite}/{name}": rate
+        for name, model in (
+            ("base", policy),
+            (f"steered_gamma{args.gamma}", ResidualSteering(policy, gamma=args.gamma)),
+        )
+        for suite, rate in success(args, policy, model, suites).items()
+    }
     summary = {
         "args": asdict(args),
         "train_seconds": train_seconds,
         "final_loss": history[-1]["loss"],
         "dagger": dagger_history,
+        "success_before_dagger": before_dagger,
         "success": results,
     }
     (out / "results.json").write_text(json.dumps(summary, indent=2))
+    if before_dagger:
+        print("before DAgger:", json.dumps(before_dagger))
     print(json.dumps(summary["success"]), f"(checkpoint and results in {out})")
     return summary
 

@@ -32,17 +32,22 @@ MODES = ("finetune", "retrain")
 class DaggerConfig:
     rounds: int = 2  # rollout-label-train rounds after the policy trained on the demonstrations
     episodes_per_task: int = 10  # policy rollouts per task and round
-    beta: float = 0.0  # probability of executing the expert's action instead of the policy's, round 1
+    # Probability of executing the expert's action instead of the policy's, round 1. Pure policy
+    # rollouts (0) spend most of their states stuck where a failing episode stalls, and training on
+    # them made policies worse; half the steps the expert's kept the rollouts near the task and
+    # helped (docs/training_levers.md, "DAgger").
+    beta: float = 0.5
     beta_decay: float = 0.5  # beta of round i (from 0): beta * beta_decay ** i
-    mode: str = "finetune"  # finetune: go on training the policy; retrain: a fresh policy each round
-    steps: int = 2000  # optimizer steps per round (finetune: added; retrain: the fresh policy's)
+    mode: str = "retrain"  # retrain: a fresh policy each round; finetune: go on training the policy
+    steps: int | None = None  # optimizer steps per round (finetune: added; retrain: the fresh
+    #   policy's); None: the training recipe's own steps
     num_envs: int = 10  # rollouts in lockstep (one policy call per step for all of them)
 
     def __post_init__(self):
         if self.mode not in MODES:
             raise ValueError(f"unknown DAgger mode {self.mode!r}; valid: {list(MODES)}")
         for name in ("rounds", "episodes_per_task", "steps", "num_envs"):
-            if getattr(self, name) < 1:
+            if getattr(self, name) is not None and getattr(self, name) < 1:
                 raise ValueError(f"DaggerConfig.{name} must be >= 1, got {getattr(self, name)}")
         if not 0.0 <= self.beta <= 1.0 or not 0.0 <= self.beta_decay <= 1.0:
             raise ValueError(f"beta and beta_decay must be in [0, 1], got {self.beta} and {self.beta_decay}")
@@ -64,13 +69,14 @@ def dagger(
     Each round's labelled rollouts are written to ``out/<suite>_round<i>.hdf5`` (robomimic layout,
     ``relabelled`` set; an existing file of this function's is reused, so an interrupted run goes on
     where it stopped). ``train`` is the training recipe (MCSI included, with ``teacher``); its
-    ``steps`` are replaced by ``config.steps``. Returns the final policy, one history row per round
+    ``steps`` are replaced by ``config.steps`` when that is set. Returns the final policy, one history row per round
     (the policy's rollout success before that round's training, overall and per suite, the
     samples added) and the files written.
     """
     cfg = config or DaggerConfig()
     train = train or TrainConfig()
-    train = replace(train, steps=cfg.steps, warmup=min(train.warmup, cfg.steps // 10))
+    steps = cfg.steps or train.steps
+    train = replace(train, steps=steps, warmup=min(train.warmup, steps // 10))
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     demos = [Path(d) for d in demos]

@@ -137,7 +137,11 @@ def main(debug: bool) -> None:
     help="DAgger: roll this policy out (a checkpoint, sb3:FILE.zip or module:function) and label its states with the expert",
 )
 @click.option(
-    "--beta", default=0.0, show_default=True, type=float, help="with --policy: chance of the expert's action per step"
+    "--beta",
+    default=0.5,
+    show_default=True,
+    type=float,
+    help="with --policy: chance of the expert's action per step (DaggerConfig's default; 0: the policy's alone)",
 )
 @OVERWRITE
 def collect(

@@ -62,7 +62,7 @@ def test_relabels_are_the_experts_action_on_the_restored_states(demos):
 def test_a_round_adds_the_policys_states_marked_as_relabelled(demos, tmp_path):
     policy = _weak_policy(demos, steps=40)
     before = len(DemoDataset(demos))
-    cfg = DaggerConfig(rounds=1, episodes_per_task=2, steps=20, num_envs=2)
+    cfg = DaggerConfig(rounds=1, episodes_per_task=2, steps=20, num_envs=2, beta=0.0, mode="finetune")
     _, history, files = dagger(
         policy, [demos], tmp_path, cfg, TrainConfig(batch_size=64), progress=False, log=lambda m: None
     )
@@ -146,9 +146,59 @@ def test_dagger_refuses_a_round_file_of_another_plan_and_leaves_it(demos, tmp_pa
     policy = _weak_policy(demos, steps=10)
     other = tmp_path / "goal_round0.hdf5"
     runs = relabelled_rollouts(policy.act, [Rollout("goal", TASK, 2000)], num_envs=1)
-    write_relabelled(other, runs, "goal", {"round": 0, "beta": 0.5, "episodes_per_task": 1, "seed": 0})
+    write_relabelled(other, runs, "goal", {"round": 0, "beta": 0.25, "episodes_per_task": 1, "seed": 0})
     before = other.read_bytes()
     cfg = DaggerConfig(rounds=1, episodes_per_task=1, steps=5, num_envs=1)
     with pytest.raises(ValueError, match="goal_round0.hdf5 holds DAgger rollouts of another plan"):
         dagger(policy, [demos], tmp_path, cfg, TrainConfig(batch_size=32), progress=False, log=lambda m: None)
     assert other.read_bytes() == before
+
+
+def test_the_state_statistics_are_the_demonstrations_not_the_rollouts(demos, tmp_path):
+    """A learner's rollouts reach far off the expert's states (an object pushed off the table) and
+    would stretch the normalizer's scale of what the grasp aims by: train_bc fits it on the
+    demonstrations only, whatever else it trains on."""
+    from rss_gym.demos.relabel import write_relabelled
+
+    policy = _weak_policy(demos, steps=10)
+    runs = relabelled_rollouts(policy.act, [Rollout("goal", TASK, 2000 + k) for k in range(2)], num_envs=2)
+    rolled = tmp_path / "goal_round0.hdf5"
+    write_relabelled(rolled, runs, "goal", {"round": 0, "beta": 0.0, "episodes_per_task": 2, "seed": 0})
+    data = DemoDataset([demos, rolled])
+    fresh = build_policy(policy.config)
+    trained, _ = train_bc(fresh, data, TrainConfig(steps=2, batch_size=32, warmup=1), progress=False)
+    expert_states = np.concatenate([d.obs["state"] for d in read_demos(demos)])
+    all_states = np.concatenate([d.obs["state"] for d in data.demos])
+    assert len(all_states) > len(expert_states)
+    np.testing.assert_allclose(trained.state_encoder.mean.numpy(), expert_states.mean(0), rtol=1e-4, atol=1e-5)
+    assert not np.allclose(trained.state_encoder.mean.numpy(), all_states.mean(0), atol=1e-5)
+
+
+def test_train_bc_example_reports_the_bc_policy_before_dagger_on_the_same_episodes(tmp_path):
+    """examples/train_bc.py --dagger-rounds: the BC policy's success before the rounds and the
+    final policy's, on the same evaluation episodes, in results.json and on the console."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).parents[1] / "examples" / "train_bc.py"
+    args = ["--suite", "goal", "--episodes-per-task", "1", "--steps", "5", "--batch-size", "16"]
+    args += ["--eval-episodes", "1", "--text-encoder", "hashing", "--threads", "1", "--out", "run"]
+    args += ["--dagger-rounds", "1", "--dagger-episodes", "1", "--demos", str(tmp_path / "goal.hdf5")]
+    p = subprocess.run(
+        [sys.executable, str(script), *args],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={**os.environ, "MUJOCO_GL": "egl"},
+    )
+    assert p.returncode == 0, p.stderr[-2000:]
+    results = json.loads((tmp_path / "run" / "results.json").read_text())
+    assert set(results["success_before_dagger"]) == {"goal/base"}
+    assert {"goal/base", "goal/steered_gamma1.5"} <= set(results["success"])
+    assert [h["round"] for h in results["dagger"]] == [1] and results["dagger"][0]["beta"] == 0.5
+    assert "before DAgger:" in p.stdout
+    rollouts = read_demos(tmp_path / "run" / "dagger" / "goal_round0.hdf5")
+    assert len(rollouts) == 10 and all(d.relabelled for d in rollouts)

@@ -46,3 +46,36 @@ def test_each_env_family_makes_its_own_expert():
     made = rss_gym.expert(env, noise=0.1, seed=3)
     assert type(made) is TabletopExpert and made.env is env.unwrapped and made.noise == 0.1
     env.close()
+
+
+@pytest.mark.parametrize("task", [0, 1])  # onto the plate, into the bowl
+def test_a_hand_coming_down_a_little_off_the_destination_is_told_to_go_on_down(task):
+    """A learner lowers the object a little off the destination's centre, well inside what counts
+    as placed: the expert's label (what DAgger trains on) corrects sideways on the way down, it does
+    not send the hand back up to lift height. A steady sideways bias while carrying keeps the hand
+    about 1.5 cm off; executing the label plus that bias still places the object."""
+    import gymnasium as gym
+    import numpy as np
+
+    from rss_gym.envs.tabletop.expert import LIFT_Z
+
+    env = gym.make(rss_gym.suite("goal").env_id)
+    obs, info = env.reset(options={"task": task, "init_state": 0})
+    e = env.unwrapped
+    step = e.bound_steps()[0][1]
+    guide = rss_gym.expert(env)
+    lowering = []
+    for _ in range(rss_gym.suite("goal").max_episode_steps):
+        action = guide.act(obs).copy()
+        label = guide.clean_action.copy()
+        if e.carrying(step.object):
+            over = np.linalg.norm(e.pos(step.object)[:2] - e.pos(step.destination)[:2]) < 0.03
+            if over and e.grip_pos()[2] < LIFT_Z - 0.03:
+                lowering.append(label[2])
+            action[0] += 0.3  # the learner's bias: 0.3 of full scale, about 1.5 cm off at rest
+        obs, _, terminated, truncated, info = env.step(np.clip(action, -1, 1))
+        if terminated or truncated:
+            break
+    env.close()
+    assert info["is_success"]
+    assert len(lowering) >= 3 and max(lowering) <= 0.0, lowering  # down all the way, never back up

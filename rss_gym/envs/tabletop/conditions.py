@@ -20,24 +20,35 @@ def is_released(env: TabletopEnv, obj: str) -> bool:
     return env.finger_width() > RELEASED_WIDTH or np.linalg.norm(env.grip_pos() - env.pos(obj)) > RELEASED_DISTANCE
 
 
+STACK_TOLERANCE = 0.02  # xy distance (m) from the base's centre within which a stacked object counts
+
+
+def placement_tolerance(destination: str) -> float:
+    """How far (m, in xy; for a basket along each axis) from ``destination``'s centre an object
+    set down there still counts as in (bowl, basket), on (plate) or stacked on it (a cube)."""
+    spec = object_spec(destination)
+    if spec.kind == "plate":
+        return spec.dims["radius"] - 0.01
+    if spec.kind == "bowl":
+        return spec.dims["radius"] - spec.dims["wall_thickness"] - 0.015
+    if spec.kind == "basket":
+        return spec.dims["half_size"] - spec.dims["wall_thickness"] - 0.015
+    if spec.graspable:
+        return STACK_TOLERANCE
+    raise ValueError(f"{destination!r} is a {spec.kind}: nothing is set down in or on it (plate, bowl, basket, cube)")
+
+
 def in_container(env: TabletopEnv, obj: str, container: str) -> bool:
     """``obj`` rests in (bowl, basket) or on (plate) ``container``."""
     o, c = env.pos(obj), env.pos(container)
     spec, cspec = object_spec(obj), object_spec(container)
-    d = o[:2] - c[:2]
-    if cspec.kind == "plate":
-        inside = np.linalg.norm(d) < cspec.dims["radius"] - 0.01
-        floor = cspec.top_height
-    elif cspec.kind == "bowl":
-        inside = np.linalg.norm(d) < cspec.dims["radius"] - cspec.dims["wall_thickness"] - 0.015
-        floor = 0.006
-    elif cspec.kind == "basket":
-        inside = np.max(np.abs(d)) < cspec.dims["half_size"] - cspec.dims["wall_thickness"] - 0.015
-        floor = 0.006
-    else:
+    if cspec.kind not in ("plate", "bowl", "basket"):
         raise ValueError(f"{container!r} is a {cspec.kind}, not a container (plate, bowl or basket)")
+    d = o[:2] - c[:2]
+    off = np.max(np.abs(d)) if cspec.kind == "basket" else np.linalg.norm(d)
+    floor = cspec.top_height if cspec.kind == "plate" else 0.006
     height = o[2] - (TABLE_TOP + floor + spec.rest_height)
-    return bool(inside and -0.01 < height < 0.02 and is_released(env, obj))
+    return bool(off < placement_tolerance(container) and -0.01 < height < 0.02 and is_released(env, obj))
 
 
 def is_stacked(env: TabletopEnv, obj: str, base: str) -> bool:
@@ -46,7 +57,8 @@ def is_stacked(env: TabletopEnv, obj: str, base: str) -> bool:
     spec, bspec = object_spec(obj), object_spec(base)
     dz = o[2] - b[2] - (spec.rest_height + bspec.rest_height)
     base_down = b[2] < TABLE_TOP + bspec.rest_height + 0.01
-    return bool(np.linalg.norm(o[:2] - b[:2]) < 0.02 and -0.01 < dz < 0.015 and base_down and is_released(env, obj))
+    centred = np.linalg.norm(o[:2] - b[:2]) < placement_tolerance(base)
+    return bool(centred and -0.01 < dz < 0.015 and base_down and is_released(env, obj))
 
 
 def in_zone(env: TabletopEnv, obj: str, zone: str) -> bool:

@@ -22,7 +22,8 @@ if TYPE_CHECKING:
 
 LIFT_Z = TABLE_TOP + 0.2
 SAFE_Z = TABLE_TOP + 0.09
-CARRY_TOLERANCE = 0.01  # xy distance (m) from above the destination within which the hand lowers
+CARRY_TOLERANCE = 0.01  # the least xy distance (m) from above the destination within which the hand lowers
+FUNNEL = 0.3  # how much farther off (m per m of height above the release) the hand may be and still lower
 
 
 class _PickPlace:
@@ -34,6 +35,8 @@ class _PickPlace:
         self.release_above = spec.rest_height + (dspec.top_height if dspec.graspable else 0.006) + 0.012
         if dspec.kind == "plate":
             self.release_above = spec.rest_height + dspec.top_height + 0.012
+        # The funnel's narrow end: within half of what counts as placed, the hand goes on down.
+        self.tolerance = max(CARRY_TOLERANCE, 0.5 * conditions.placement_tolerance(dest))
 
     def act(self) -> np.ndarray:
         e = self.env
@@ -43,18 +46,23 @@ class _PickPlace:
         if e.carrying(self.obj):
             held = grip - obj  # where the object sits in the hand; aim the object, not the hand
             target_xy = dest[:2] + held[:2]
+            lower_z = goal_z - 0.012 + held[2]
             off = np.linalg.norm(target_xy - grip[:2])
-            if off > CARRY_TOLERANCE:  # lift, then carry over the destination at lift height
-                if grip[2] < LIFT_Z - 0.02 and off > 2 * CARRY_TOLERANCE:
+            # Over the destination within a funnel that widens with height: go down, correcting
+            # sideways on the way. So a hand that comes down a little off (a learner's, say) is told
+            # to correct where it is, not to go back up to lift height and start the descent again.
+            allowed = self.tolerance + FUNNEL * max(grip[2] - lower_z, 0.0)
+            if off > allowed:  # lift, then carry over the destination at lift height
+                if grip[2] < LIFT_Z - 0.02 and off > 2 * allowed:
                     return move(grip, np.array([grip[0], grip[1], LIFT_Z]), CLOSE)
                 return move(grip, np.array([*target_xy, LIFT_Z]), CLOSE)
-            # Over it: lower to a little below the release height, so that letting go comes in one
-            # decisive step rather than at the end of a slow approach (clearer for cloning); let go
-            # there, or where the object stops going down (it rests on something).
+            # Lower to a little below the release height, so that letting go comes in one decisive
+            # step rather than at the end of a slow approach (clearer for cloning); let go there, or
+            # where the object stops going down (it rests on something).
             stalled = e.grip_displacement()[2] > -0.001 and obj[2] - goal_z < 0.03
             if obj[2] - goal_z < 0.006 or stalled:
                 return move(grip, grip, OPEN)
-            return move(grip, np.array([*target_xy, goal_z - 0.012 + held[2]]), CLOSE)
+            return move(grip, np.array([*target_xy, lower_z]), CLOSE)
         # Not in the hand. Set down at the destination with the hand still closed round it: open.
         at_dest = np.linalg.norm(obj[:2] - dest[:2]) < 0.03 and obj[2] - goal_z < 0.006
         if at_dest and not conditions.is_released(e, self.obj):
