@@ -207,7 +207,9 @@ def test_instruction_sensitivity_is_zero_for_a_policy_that_ignores_the_instructi
         policy.text_proj.bias.zero_()
         policy.null_embedding.zero_()
     deaf = bench.measure(policy, "goal", states=1)
-    assert deaf["delta"] == 0 and deaf["swap"] == 0 and deaf["picks"] <= 0.5
+    # zero but for rounding: the instructions' rows share a batch, and a matrix product may round
+    # one row differently from another (seen at 1.7e-7 on a loaded machine)
+    assert deaf["delta"] < 1e-5 and deaf["swap"] < 1e-5 and deaf["picks"] <= 0.5
 
 
 def test_training_twice_with_the_same_seed_gives_the_same_weights_on_two_threads(demos):

@@ -225,7 +225,9 @@ def test_adaptive_mode_falls_back_to_cond_when_the_instruction_says_nothing():
     weak = obs(text="")  # the instruction is the null: delta = 0
     steered = ResidualSteering(policy, gamma=3.0, adaptive=0.05, diagnostics=True)
     torch.testing.assert_close(steered(weak), policy(weak))
-    assert torch.all(steered.last.delta_norm == 0)
+    # zero but for rounding: cond and null are two halves of one batch, whose rows a matrix
+    # product may round differently (seen at 4e-8 on a loaded machine)
+    assert torch.all(steered.last.delta_norm < 1e-6)
     strong = obs()
     cond, null = reference(policy, strong, 3.0)
     ratio = (cond - null).norm(dim=1) / cond.norm(dim=1)
