@@ -1,11 +1,12 @@
 """DAgger on one task at a small size: behaviour cloning against one DAgger round, per beta and seed.
 
     python benchmarks/dagger_small.py [--task 0] [--demos 20] [--steps 1000] [--seeds 0,1,2]
-                                      [--betas 0,0.5] [--episodes 40] [--out runs/dagger_small]
+                                      [--betas 0,0.5] [--rollouts 20] [--episodes 40]
+                                      [--out runs/dagger_small]
 
 For each seed: a Gaussian policy with the pointer (hidden 128) is cloned from ``--demos``
 demonstrations of TabletopGoal's task ``--task`` (``--steps`` steps of 128 samples); then, per
-beta, one DAgger round (``dagger()``: 20 rollouts from initial states 2000 on, the expert's action
+beta, one DAgger round (``dagger()``: ``--rollouts`` rollouts from initial states 2000 on, the expert's action
 executed with probability beta, every state labelled with the expert's, a fresh policy trained
 on the demonstrations and the labelled rollouts with the same recipe). Both are evaluated with
 ``evaluate()`` on the same held-out initial states 0..episodes-1. Prints one Markdown row per

@@ -34,8 +34,8 @@ class DaggerConfig:
     episodes_per_task: int = 10  # policy rollouts per task and round
     # Probability of executing the expert's action instead of the policy's, round 1. Pure policy
     # rollouts (0) spend most of their states stuck where a failing episode stalls, and training on
-    # them made policies worse; half the steps the expert's kept the rollouts near the task and
-    # helped (docs/training_levers.md, "DAgger").
+    # them made policies worse; with half the steps the expert's, the rollouts stayed on the task
+    # and DAgger did no harm (docs/training_levers.md, "Why DAgger made policies worse").
     beta: float = 0.5
     beta_decay: float = 0.5  # beta of round i (from 0): beta * beta_decay ** i
     mode: str = "retrain"  # retrain: a fresh policy each round; finetune: go on training the policy
@@ -69,9 +69,9 @@ def dagger(
     Each round's labelled rollouts are written to ``out/<suite>_round<i>.hdf5`` (robomimic layout,
     ``relabelled`` set; an existing file of this function's is reused, so an interrupted run goes on
     where it stopped). ``train`` is the training recipe (MCSI included, with ``teacher``); its
-    ``steps`` are replaced by ``config.steps`` when that is set. Returns the final policy, one history row per round
-    (the policy's rollout success before that round's training, overall and per suite, the
-    samples added) and the files written.
+    ``steps`` are replaced by ``config.steps`` when that is set. Returns the final policy, one
+    history row per round (the policy's rollout success before that round's training, overall and
+    per suite, the samples added) and the files written.
     """
     cfg = config or DaggerConfig()
     train = train or TrainConfig()

@@ -1,12 +1,12 @@
 """What a benchmark run will cost on this machine, estimated before it starts.
 
 The plan (demonstrations, optimizer steps, episodes) comes from the config; the rates are
-measured here and now, in a few seconds: recorded expert demonstrations of each suite, a spawned
-worker's start-up, the env's reset and step, the configured
-policy's training step at its batch, an evaluation step in the lockstep runner at the evaluation
-batch (plain and steered), and a video frame. Evaluation is given as a range, because an episode ends at success:
-from every episode as short as the expert's demonstration to every episode running to the step
-limit (an untrained or failing policy). The pipeline prints the estimate and records it in
+measured here and now, in about 15 seconds: recorded expert demonstrations of each suite, a
+spawned worker's start-up, the env's reset and step, the configured policy's build and training
+step at its batch, an evaluation step in the lockstep runner at the evaluation batch (plain and
+steered), and a video frame. Evaluation is given as a range, because an episode ends at
+success: from every episode as short as the expert's demonstration to every episode running to
+the step limit (an untrained or failing policy). The pipeline prints the estimate and records it in
 ``timings.json`` beside the measured stage times.
 """
 
