@@ -3,7 +3,8 @@
     python benchmarks/rows_digest.py runs/quick/results.jsonl [other/results.jsonl ...]
 
 Prints, per file, the number of rows and a SHA-256 over them: rows sorted by key, each as sorted
-JSON, with ``wall_time`` (a measurement, not a result) left out. Rows are read as ``read_rows``
+JSON, with ``wall_time`` and ``measures`` (measurements, not results; files from before the
+steering diagnostics have no measures) left out. Rows are read as ``read_rows``
 reads them, so a file from before the unsteered training was named ``base`` (``plain``) digests
 like a new one.
 """
@@ -22,7 +23,7 @@ def digest(path: str) -> tuple[int, str]:
     rows = sorted(read_rows(path), key=lambda r: r.key)
     h = hashlib.sha256()
     for row in rows:
-        fields = {k: v for k, v in dataclasses.asdict(row).items() if k != "wall_time"}
+        fields = {k: v for k, v in dataclasses.asdict(row).items() if k not in ("wall_time", "measures")}
         h.update((json.dumps(fields, sort_keys=True) + "\n").encode())
     return len(rows), h.hexdigest()
 

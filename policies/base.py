@@ -31,6 +31,7 @@ class PolicyConfig:
     hidden: int = 256
     layers: int = 3
     horizon: int = 1  # actions per prediction (the flow head's chunk)
+    execute: int = 1  # of each predicted chunk, the actions executed before the policy is asked again
     flow_steps: int = 10
     bins: int = 21
     null_instruction: str = "token"  # what condition dropout and steering's null branch feed: see NULLS
@@ -49,6 +50,8 @@ class PolicyConfig:
             raise ValueError("a policy needs a state_dim, an image_size or both")
         if self.image_size is not None:
             self.image_size = tuple(self.image_size)
+        if not 1 <= self.execute <= self.horizon:
+            raise ValueError(f"execute must be in [1, horizon={self.horizon}], got {self.execute}")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -175,16 +178,36 @@ class LanguagePolicy(nn.Module):
         """The (B, action_dim) action to execute now, from the policy's output."""
         raise NotImplementedError
 
+    def to_chunk(self, output: Any) -> torch.Tensor:
+        """The (B, execute, action_dim) actions to execute open loop, from the policy's output."""
+        return self.to_action(output)[:, None]
+
     @torch.no_grad()
-    def act(self, obs: Mapping[str, Any], model: nn.Module | None = None, **call: Any) -> np.ndarray:
+    def act(
+        self, obs: Mapping[str, Any], model: nn.Module | None = None, chunk: bool = False, **call: Any
+    ) -> np.ndarray:
         """Actions for env observations (one, or a batch from a vector env) as a numpy array.
 
         ``model`` is what to call instead of the policy itself, e.g. its ``ResidualSteering``;
-        ``call`` goes to that call (a flow policy's ``steps``).
+        ``call`` goes to that call (a flow policy's ``steps``). With ``chunk=True`` each is the
+        (``config.execute``, action_dim) chunk to execute before asking again (what the lockstep
+        runner takes); else the action to execute now.
         """
         batch, single = as_batch(obs, self.obs_keys)
-        out = self.to_action((model or self)(batch, **call)).clamp(-1.0, 1.0).cpu().numpy()
+        output = (model or self)(batch, **call)
+        out = (self.to_chunk(output) if chunk else self.to_action(output)).clamp(-1.0, 1.0).cpu().numpy()
         return out[0] if single else out
+
+    @torch.no_grad()
+    def reads_as_null(self, instruction: str) -> bool:
+        """Whether ``instruction`` reaches the policy as its null instruction does: the null
+        itself, or a text the encoder embeds exactly as it (under the empty null, ``" "`` for the
+        MiniLM and hashing encoders). No text reaches the learned null token."""
+        if instruction == self.null_instruction:
+            return True
+        if self.null_embedding is not None:
+            return False
+        return bool(torch.equal(self.text([instruction])[0], self.text([self.null_instruction])[0]))
 
 
 def as_batch(obs: Mapping[str, Any], keys: Sequence[str]) -> tuple[dict[str, Any], bool]:

@@ -90,3 +90,6 @@ class FlowPolicy(LanguagePolicy):
 
     def to_action(self, output: torch.Tensor) -> torch.Tensor:
         return output[:, 0]
+
+    def to_chunk(self, output: torch.Tensor) -> torch.Tensor:
+        return output[:, : self.config.execute]

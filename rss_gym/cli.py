@@ -15,7 +15,9 @@ import gymnasium as gym
 from rss_gym import __version__
 from rss_gym.atomic_files import atomic_text, refuse_existing
 from rss_gym.benchmark import EvalRun, load_config, run_benchmark, run_eval
+from rss_gym.benchmark.compare import Run, render_comparison
 from rss_gym.benchmark.cost import estimate_run
+from rss_gym.benchmark.regimes import regime_config
 from rss_gym.benchmark.report import write_report
 from rss_gym.demos import collect_demos
 from rss_gym.demos.lerobot import export_lerobot
@@ -360,8 +362,7 @@ def paraphrase(
     "--config",
     "config_path",
     default=None,
-    type=click.Path(exists=True, dir_okay=False),
-    help="YAML merged over the preset",
+    help="YAML merged over the preset, or a packaged regime's name (flow-untrained, ...; see docs/regimes.md)",
 )
 @click.option("--name", default=None, help="run name (default: the preset's name)")
 @click.option(
@@ -376,11 +377,16 @@ def benchmark(preset, config_path, name, runs, resume, backend, address, workers
     """Collect demos, train base and MCSI policies, evaluate {base, +RAS, +MCSI, +RAS & MCSI}, report."""
 
     overrides = {} if workers is None else {"workers": workers}
+    if config_path is not None and not Path(config_path).is_file():
+        try:
+            config_path = regime_config(config_path)
+        except ValueError as e:
+            raise click.BadParameter(str(e), param_hint="--config") from None
     config = load_config(config_path, preset=preset, **overrides)
     if estimate:
         click.echo(estimate_run(config).describe())
         return
-    run_dir = Path(runs) / (name or config.preset)
+    run_dir = Path(runs) / (name or config.name or config.preset)
     report = run_benchmark(config, run_dir, resume=resume, backend=backend, address=address, log=click.echo)
     click.echo(f"report: {report}")
 
@@ -516,6 +522,20 @@ def _rewrite_source(value: str | None, model: str | None, key_env: str) -> tuple
     if name == GRAMMAR or name in PACKAGED:
         name = f"file-{name}"  # a user's file is never taken for a built-in source
     return name, {"file": str(path.resolve())}
+
+
+@main.command()
+@click.argument("run_dirs", nargs=-1, required=True, type=click.Path(exists=True, file_okay=False))
+@click.option("--out", default=None, type=click.Path(dir_okay=False), help="also write the markdown here")
+@OVERWRITE
+def compare(run_dirs, out, overwrite) -> None:
+    """Put runs side by side: Table 1 per method and run, each method's change from its run's base."""
+    if out is not None:
+        refuse_existing(Path(out), overwrite)
+    text = render_comparison([Run(d) for d in run_dirs])
+    click.echo(text, nl=False)
+    if out is not None:
+        atomic_text(Path(out), text)
 
 
 @main.command()

@@ -156,7 +156,11 @@ def test_tiny_benchmark_writes_rows_report_plots_and_video(tiny_run):
     report = (tiny_run / "report.md").read_text()
     for heading in ("Origin", "M4", "R1", "10-steps", "+RAS & MCSI"):
         assert heading in report
-    assert "- Null instruction: token: a dedicated learned token" in report  # the run's convention, stated
+    assert "- Null instruction: learned: a dedicated learned null token, trained by condition dropout" in report
+    assert "- Regime: gaussian, learned null" in report  # the run's head and null convention, stated
+    share = report.split("## The instruction's share of the output")[1].split("\n## ")[0]
+    assert "| +RAS | goal |" in share and "| +RAS & MCSI | goal |" in share
+    assert "as its null does: none." in share  # the learned token: no text reaches it
     assert "## Table 5" in report and "### Source `handwritten`" in report and "| Drift `handwritten` |" in report
     assert "`grammar` -> `handwritten`" in report  # the Findings line per method
     assert "## Table 6" in report and "| grammar |" in report and "| handwritten |" in report

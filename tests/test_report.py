@@ -303,7 +303,15 @@ def test_the_null_convention_comes_from_the_checkpoint_when_the_run_does_not_rec
     rows = episodes(1, 2, suite="goal")
     (run_dir / "results.jsonl").write_text("".join(r.to_json() + "\n" for r in rows))
     (run_dir / "run.json").write_text(json.dumps({"name": "r", "preset": "eval", "policy": str(ckpt)}))
-    assert "- Null instruction: token: a dedicated learned token" in write_report(run_dir).read_text()
+    report = write_report(run_dir).read_text()
+    assert "- Null instruction: token: a dedicated learned token (condition dropout not recorded)" in report
+    assert "- Regime: gaussian, token null" in report
+    trained = {"train": {"cond_dropout": 0.0}, "policy": {**json.loads((ckpt / "config.json").read_text())["policy"]}}
+    (ckpt / "config.json").write_text(
+        json.dumps({**trained, "policy": {**trained["policy"], "null_instruction": "empty"}})
+    )
+    report = write_report(run_dir).read_text()
+    assert "- Null instruction: untrained: the empty instruction, never seen in training" in report
 
 
 def test_the_header_gives_the_elapsed_evaluation_time_not_a_sum_over_episodes(tmp_path):

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable, Mapping
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -21,7 +22,16 @@ import torch
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from rss_gym.wrappers.sb3_steering import SB3Steering
-from rss_gym.wrappers.steering_combine import SteeringOutput, SteeringRule, batch_size, null_batch, split
+from rss_gym.wrappers.steering_combine import (
+    SteeringOutput,
+    SteeringRule,
+    batch_size,
+    first_tensor,
+    instruction_share,
+    null_batch,
+    split,
+    split_first,
+)
 
 __all__ = ["ResidualSteering", "SteeringOutput"]
 
@@ -46,6 +56,12 @@ class ResidualSteering:
     guiders; :attr:`rule` holds them. With gamma at its identity value (1 for ``"null"``, 0 for
     ``"cond"``) no second pass is run. ``diagnostics=True`` keeps the last call's branches in
     :attr:`last` (a :class:`SteeringOutput`).
+
+    After every steered call, :attr:`share` holds the instruction's share of the output per
+    sample, ``||cond - null|| / ||cond||`` (of the first floating tensor: a Gaussian's mean, a
+    sampler's velocity), for a sampler its mean over the steered denoising steps: the quantity
+    the paper's Proposition 1 is about (RAS should help where it is small). It is None after an
+    unsteered call.
 
     A sampler (a policy with ``sample(..., velocity_fn=)`` and ``velocity(x_t, t, ...)``) is
     guided at every denoising step. One that also has ``context(obs)``, the part of its velocity
@@ -105,6 +121,8 @@ class ResidualSteering:
         self.null = null
         self._doubled_checked = False  # whether the first answer to a 2B batch was looked at
         self.last: SteeringOutput | None = None
+        self.share: torch.Tensor | None = None  # see the class docstring
+        self._branches: list[tuple[Any, Any]] | None = None  # (cond, null) outputs of the call running now
         self.calls = 0  # forwards of the wrapped function (a sampler's velocity calls), for measuring
         self._sampler = callable(getattr(policy, "sample", None)) and callable(getattr(policy, "velocity", None))
         self._staged = self._sampler and callable(getattr(policy, "context", None))
@@ -140,8 +158,25 @@ class ResidualSteering:
             return self.sample(*args, **kwargs)
         if self.rule.is_identity():
             self.calls += 1
+            self.share = None
             return self.policy(*args, **kwargs)
-        return self._steer(self.policy, None, args, kwargs)
+        with self._measuring():
+            return self._steer(self.policy, None, args, kwargs)
+
+    @contextmanager
+    def _measuring(self):
+        """Collect the branches of the steered steps of one call, and set :attr:`share` from them."""
+        self._branches, self.share = [], None
+        try:
+            yield
+            self.share = instruction_share(self._branches)
+        finally:
+            self._branches = None
+
+    def _note(self, out: Any, b: int | None, null: Any = None) -> None:
+        """Keep a step's branches for :attr:`share`: ``out`` of batch 2B (``b``), or cond and ``null``."""
+        if self._branches is not None:
+            self._branches.append(split_first(out, b) if b is not None else (first_tensor(out), first_tensor(null)))
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = False):
         """A stable-baselines3 model's steered ``predict``: the same arguments and result."""
@@ -161,14 +196,16 @@ class ResidualSteering:
     def sample(self, *args, **kwargs) -> Any:
         """The sampler's ``sample(*args, **kwargs)``, guided at every denoising step."""
         policy = self.policy
-        if not self._staged:
-            return policy.sample(*args, velocity_fn=self.guide(policy.velocity), **kwargs)
         if self.rule.constant and self.rule.is_identity():
+            self.share = None
             return policy.sample(*args, **kwargs)
-        where = self._locate(args, kwargs)
-        if where[0] == "kw":  # no observation dict to take the context of
-            return policy.sample(*args, velocity_fn=self.guide(policy.velocity), **kwargs)
-        return policy.sample(*args, velocity_fn=self._staged_velocity(where, args, kwargs), **kwargs)
+        with self._measuring():
+            if not self._staged:
+                return policy.sample(*args, velocity_fn=self.guide(policy.velocity), **kwargs)
+            where = self._locate(args, kwargs)
+            if where[0] == "kw":  # no observation dict to take the context of
+                return policy.sample(*args, velocity_fn=self.guide(policy.velocity), **kwargs)
+            return policy.sample(*args, velocity_fn=self._staged_velocity(where, args, kwargs), **kwargs)
 
     def guide(self, velocity_fn: Callable[..., torch.Tensor]) -> Callable[..., torch.Tensor]:
         """A guided velocity function with ``velocity_fn``'s signature ``(x_t, t, ...)``, for samplers.
@@ -189,8 +226,12 @@ class ResidualSteering:
 
     def _steer(self, fn: Callable, gamma, args: tuple, kwargs: dict) -> Any:
         out, b = self._run(fn, args, kwargs)
-        if b is not None and not self.diagnostics:
-            return self.rule.combine_halves(out, b, gamma)
+        if b is not None:
+            self._note(out, b)
+            if not self.diagnostics:
+                return self.rule.combine_halves(out, b, gamma)
+        else:
+            self._note(out[0], None, out[1])
         cond, null = out if b is None else split(out, b)
         guided = self.rule.combine(cond, null, gamma)
         if self.diagnostics:
@@ -265,6 +306,7 @@ class ResidualSteering:
                 self.calls += 1
                 tt = torch.cat([t, t]) if type(t) is torch.Tensor and t.dim() and t.shape[0] == b else t
                 v = velocity(torch.cat([x_t, x_t]), tt, doubled, context=both)
+                self._note(v, b)
                 if w is not None and type(v) is torch.Tensor and v.dim() and v.shape[0] == 2 * b:
                     return torch.lerp(v[b:], v[:b], w)  # halves(v, b) for a tensor, written out: it runs every step
                 return halves(v, b)
@@ -281,6 +323,7 @@ class ResidualSteering:
                 self.calls += 1
                 out = velocity(torch.cat([x_t, x_t]), self._double(t, b), doubled, context=both)
                 if self._takes_doubled(out, b):
+                    self._note(out, b)
                     if not self.diagnostics:
                         return rule.combine_halves(out, b, gamma)
                     cond, null_out = split(out, b)
@@ -290,6 +333,7 @@ class ResidualSteering:
                 self.calls += 2
                 cond = velocity(x_t, t, obs, context=context("cond"))
                 null_out = velocity(x_t, t, null_obs, context=context("null"))
+                self._note(cond, None, null_out)
             guided = rule.combine(cond, null_out, gamma)
             if self.diagnostics:
                 self.last = SteeringOutput.of(cond, null_out, guided)

@@ -339,6 +339,25 @@ def first_tensor(x: Any) -> torch.Tensor | None:
     return None
 
 
+def split_first(out: Any, b: int) -> tuple[torch.Tensor | None, torch.Tensor | None]:
+    """The cond and null halves of the first floating tensor of an output of batch 2B (views)."""
+    t = first_tensor(out)
+    if t is None or t.dim() == 0 or t.shape[0] != 2 * b:
+        return None, None
+    return t[:b], t[b:]
+
+
+def instruction_share(branches: list[tuple[torch.Tensor | None, torch.Tensor | None]]) -> torch.Tensor | None:
+    """Per sample, ``||cond - null|| / ||cond||`` averaged over the steps of one call (each step's
+    pair of first floating tensors, as :func:`split_first` gives them); None without any."""
+    pairs = [(c, n) for c, n in branches if c is not None and n is not None and c.dim() > 0]
+    if not pairs or any(c.shape != pairs[0][0].shape for c, _ in pairs):
+        return None
+    cond = torch.stack([c for c, _ in pairs]).detach().float().flatten(2)  # (steps, B, D)
+    null = torch.stack([n for _, n in pairs]).detach().float().flatten(2)
+    return ((cond - null).norm(dim=2) / cond.norm(dim=2).clamp(min=1e-8)).mean(0)
+
+
 def batch_size(x: Any) -> int | None:
     """The batch size of an output: the first dimension of its first floating tensor."""
     t = first_tensor(x)

@@ -161,3 +161,9 @@ def format_gamma(gamma: float | None) -> str:
 
 def training_title(training: str) -> str:
     return TRAINING_TITLES.get(training, f"{training} + RAS")
+
+
+def mean_measure(rows: Iterable[EpisodeRow], name: str) -> float | None:
+    """The mean of an episode measure (``EpisodeRow.measures``) over the rows that have it."""
+    values = [r.measures[name] for r in rows if name in r.measures]
+    return sum(values) / len(values) if values else None

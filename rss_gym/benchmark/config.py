@@ -52,6 +52,8 @@ class Policy:
     hidden: int
     null_instruction: str
     pointer: bool
+    horizon: int = 8  # the flow head's action chunk (the other heads predict one action)
+    execute: int = 1  # the flow head: actions of each chunk executed before it is asked again
 
 
 @dataclass(frozen=True)
@@ -178,6 +180,7 @@ class BenchmarkConfig:
     experiments: Experiments | None = None
     videos: Videos | None = None
     workers: int | None = None  # local processes (None: one per core)
+    name: str | None = None  # the run's folder under --runs (None: the preset's name)
 
     def to_dict(self) -> dict[str, Any]:
         """The config as the plain mapping its YAML holds (saved in the run, compared on resume)."""
@@ -296,6 +299,10 @@ def validate(config: BenchmarkConfig) -> None:
     ):
         if value not in valid:
             raise ValueError(f"unknown policy.{key} {value!r}; valid: {list(valid)}")
+    if not 1 <= p.execute <= p.horizon:
+        raise ValueError(f"policy.execute must be in [1, policy.horizon={p.horizon}], got {p.execute}")
+    if not 0.0 <= config.train.cond_dropout < 1.0:
+        raise ValueError(f"train.cond_dropout must be in [0, 1), got {config.train.cond_dropout}")
     if config.dagger is not None:
         try:
             config.dagger.to_config()
@@ -329,6 +336,8 @@ def validate(config: BenchmarkConfig) -> None:
         _validate_sources(config, m, m.teachers, "mcsi_teachers", as_teachers=True)
     if ex.ood and not [t for t in tasks(ex.ood.suite) if t.split == "heldout"]:
         raise ValueError(f"suite {ex.ood.suite!r} holds out no task for the OOD experiment")
+    if config.name is not None and not re.fullmatch(r"[A-Za-z0-9_.-]+", config.name):
+        raise ValueError(f"name {config.name!r}: a run's folder name, of letters, digits, '_', '.' and '-'")
     if config.workers is not None and config.workers < 1:
         raise ValueError(f"workers must be >= 1 or null, got {config.workers}")
 

@@ -104,7 +104,7 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: Be
         return out
     t = config.train
     mcsi = job.training == "mcsi"
-    horizon = action_horizon(job.head)
+    horizon = action_horizon(config, job.head)
     data = DemoDataset(demos, split=job.split, action_horizon=horizon, max_per_task=job.max_per_task)
     # Seeded here, before the weights are drawn: a resumed run that trains only some policies
     # must initialise each exactly as an uninterrupted run does.
@@ -245,7 +245,7 @@ def write_videos(config: BenchmarkConfig, run_dir: Path, policy_dir: Path) -> li
         tmp = path.with_suffix(".partial.mp4")
         spec = episode(s.name, task, k, perturbation_spec(label), config.seed)
         result = side_by_side(
-            tmp, ("base", actor.act_fn(1.0)), (f"+RAS gamma {gamma:g}", actor.act_fn(gamma)), spec, v.size
+            tmp, ("base", actor.lockstep_fn(1.0)), (f"+RAS gamma {gamma:g}", actor.lockstep_fn(gamma)), spec, v.size
         )
         os.replace(tmp, path)
         out.append({**result, "path": str(path)})

@@ -91,9 +91,9 @@ def demo_suites(jobs: list[PolicyJob]) -> list[str]:
     return list(dict.fromkeys(s for j in jobs for s in j.trains_on))
 
 
-def action_horizon(head: str) -> int:
-    """The actions a policy with ``head`` predicts per step: a chunk of 8 for flow, else one."""
-    return 8 if head == "flow" else 1
+def action_horizon(config: BenchmarkConfig, head: str) -> int:
+    """The actions a policy with ``head`` predicts per call: ``policy.horizon`` for flow, else one."""
+    return config.policy.horizon if head == "flow" else 1
 
 
 def policy_config(config: BenchmarkConfig, head: str, state_dim: int) -> PolicyConfig:
@@ -102,7 +102,8 @@ def policy_config(config: BenchmarkConfig, head: str, state_dim: int) -> PolicyC
     return PolicyConfig(
         head=head,
         state_dim=state_dim,
-        horizon=action_horizon(head),
+        horizon=action_horizon(config, head),
+        execute=p.execute if head == "flow" else 1,
         text_encoder=p.text_encoder,
         hidden=p.hidden,
         null_instruction=p.null_instruction,

@@ -6,6 +6,7 @@
 # and denoising-steps experiments, which the quick preset leaves out to fit its time). A file
 # given with `--config` needs only the keys it changes; they are merged over the preset.
 preset: quick
+name: null                 # the run's folder under --runs (null: the preset's name, runs/quick)
 seed: 0                    # seeds demos, training, perturbations and episodes; recorded in run.json
 suites: [spatial, object, goal, long]
 
@@ -20,6 +21,8 @@ policy:                    # base and MCSI are each ONE policy trained on all th
   hidden: 256
   null_instruction: token  # the null of condition dropout and RAS: token (learned, not any text) | empty ("")
   pointer: true            # attention from the instruction over the state's objects and zones
+  horizon: 8               # head flow: actions per predicted chunk (the other heads predict one)
+  execute: 1               # head flow: actions of each chunk executed before the policy is asked again
 
 train:
   steps: 7000              # optimizer steps per policy

@@ -11,6 +11,7 @@ import datetime
 import json
 import math
 from collections.abc import Callable, Sequence
+from dataclasses import asdict
 from pathlib import Path
 
 from rss_gym.atomic_files import atomic_text
@@ -26,6 +27,7 @@ from rss_gym.benchmark.analysis import (
     format_gamma,
     group_by,
     main_gamma,
+    mean_measure,
     method_rows,
     numbers,
     ordered,
@@ -35,6 +37,7 @@ from rss_gym.benchmark.analysis import (
     training_title,
 )
 from rss_gym.benchmark.plots import plot_all
+from rss_gym.benchmark.regimes import Regime, run_regime
 from rss_gym.evaluation.labels import METHODS, REWRITE_VARIANTS, TRAININGS
 from rss_gym.evaluation.results import EpisodeRow, read_rows
 from rss_gym.language.registry import PERTURBATIONS, parse_spec
@@ -235,6 +238,52 @@ def _gamma_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
         groups = {_gamma_label(g): by_gamma[g] for g in numbers(by_gamma)}
         lines += [f"### {training_title(training)}", ""]
         lines += success_table("γ", groups, columns, lambda r: r.perturbation)
+    return lines
+
+
+def _share_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
+    """The steering diagnostic of Table 1's steered episodes: the instruction's mean share of the
+    output per suite and column, and the columns whose instruction reads as the null."""
+    selected = method_rows(rows, "destructive", meta)
+    steered = [r for r in selected if r.method in STEERED and "instruction_share" in r.measures]
+    if not steered:
+        return []
+    columns = perturbation_columns(steered, meta, "destructive")
+    lines = [
+        "## The instruction's share of the output",
+        "",
+        "Table 1's steered episodes: the mean over each episode's policy calls of ||cond - null|| / ||cond|| (a "
+        "Gaussian's mean; a flow policy's velocity, averaged over its denoising steps). The paper's Proposition 1 "
+        "says RAS helps where this share is small (the scene dominates the output).",
+        "",
+        "| method | suite | " + " | ".join(columns) + " |",
+        "|---|---|" + "---:|" * len(columns),
+    ]
+    for method, by_method in sorted(group_by(steered, lambda r: r.method).items()):
+        groups = group_by(by_method, lambda r: r.suite)
+        for suite in [*ordered(groups, all_suites()), "all"]:
+            group = by_method if suite == "all" else groups[suite]
+            if suite == "all" and len(groups) < 2:
+                continue
+            by_column = group_by(group, lambda r: r.perturbation)
+            cells = [
+                f"{v:.3f}" if (v := mean_measure(by_column.get(c, []), "instruction_share")) is not None else "-"
+                for c in columns
+            ]
+            lines.append(f"| {method} | {suite} | " + " | ".join(cells) + " |")
+    null = group_by([r for r in selected if "null_input" in r.measures], lambda r: r.perturbation)
+    read = [
+        f"{c} ({100 * sum(r.measures['null_input'] == 1.0 for r in g) / len(g):.0f}%)"
+        for c, g in null.items()
+        if any(r.measures["null_input"] == 1.0 for r in g)
+    ]
+    lines += [
+        "",
+        "Episodes whose instruction reached the policy as its null does: "
+        + (", ".join(read) if read else "none")
+        + ".",
+        "",
+    ]
     return lines
 
 
@@ -535,6 +584,7 @@ def _header(rows: list[EpisodeRow], meta: dict, plots: Sequence[str | Path], vid
         f"- Preset: {meta.get('preset', 'not recorded')}",
         f"- Seed: {meta.get('seed', 'not recorded')}",
         f"- Main steering coefficient: γ = {format_gamma(main_gamma(rows, meta))}",
+        f"- Regime: {_regime(meta).label if _regime(meta) else 'not recorded'}",
         f"- Null instruction: {_null_text(meta)}",
         f"- Training: {_training_text(meta)}",
         f"- Episodes: {episodes}",
@@ -546,13 +596,6 @@ def _header(rows: list[EpisodeRow], meta: dict, plots: Sequence[str | Path], vid
         READING_NOTE,
         "",
     ]
-
-
-NULL_CONVENTIONS = {
-    "token": "a dedicated learned token that no text reaches; Blank sends the empty text, which is not the "
-    "null (as the paper's released code sends ' ' against a null of ''), so +RAS can move Blank",
-    "empty": "the empty string; Blank sends it too, so +RAS under Blank is the base policy by construction",
-}
 
 
 def _training_text(meta: dict) -> str:
@@ -572,25 +615,13 @@ def _training_text(meta: dict) -> str:
     return text
 
 
+def _regime(meta: dict) -> Regime | None:
+    return Regime(**meta["regime"]) if meta.get("regime") else run_regime(None, meta)
+
+
 def _null_text(meta: dict) -> str:
-    null = ((meta.get("config") or {}).get("policy") or {}).get("null_instruction") or meta.get("null_instruction")
-    return f"{null}: {NULL_CONVENTIONS[null]}" if null in NULL_CONVENTIONS else "not recorded"
-
-
-def checkpoint_null(run_dir: Path, meta: dict) -> str | None:
-    """The null-instruction convention the run's checkpoints record (``config.json``'s
-    ``policy.null_instruction``): of ``meta["policy"]`` (``rss-gym eval``) or of the run's
-    ``policies/``; ``None`` if none records one, or if they differ."""
-    source = str(meta.get("policy") or "").removeprefix("ckpt:")
-    configs = [Path(source) / "config.json"] if source else []
-    configs += sorted((run_dir / "policies").glob("*/*/config.json"))
-    found = set()
-    for config in configs:
-        if config.is_file():
-            null = (json.loads(config.read_text()).get("policy") or {}).get("null_instruction")
-            if null:
-                found.add(null)
-    return found.pop() if len(found) == 1 else None
+    regime = _regime(meta)
+    return regime.describe_null() if regime else "not recorded"
 
 
 def _errors_section(rows: list[EpisodeRow]) -> list[str]:
@@ -619,6 +650,7 @@ def render_report(
     for experiment in MAIN_EXPERIMENTS:
         if _shown(rows, meta, experiment):
             lines += _main_section(rows, meta, experiment)
+    lines += _share_section(rows, meta)
     sections = (
         ("teacher", _teacher_section),
         ("mcsi_teachers", _mcsi_teachers_section),
@@ -656,9 +688,9 @@ def write_report(run_dir: str | Path) -> Path:
         raise ValueError(f"{results} holds no episodes yet: nothing to report")
     meta_path = run_dir / "run.json"
     meta = json.loads(meta_path.read_text()) if meta_path.exists() else {}
-    null = checkpoint_null(run_dir, meta)
-    if null and "null_instruction" not in meta:
-        meta["null_instruction"] = null
+    regime = run_regime(run_dir, meta)
+    if regime:
+        meta["regime"] = asdict(regime)
     timings_path = run_dir / "timings.json"
     if timings_path.is_file():
         meta["timings"] = json.loads(timings_path.read_text())

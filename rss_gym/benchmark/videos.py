@@ -14,15 +14,19 @@ from rss_gym.wrappers import InstructionNoise
 
 
 def record(act: ActFn, spec: Episode, size: int = 256) -> tuple[list[np.ndarray], bool, str]:
-    """Frames of one episode (the same reset as in the benchmark), its success and its instruction."""
+    """Frames of one episode (the same reset as in the benchmark), its success and its instruction;
+    ``act`` as the lockstep runner takes it (actions or chunks, with or without measures)."""
     env = InstructionNoise(
         gym.make(get_suite(spec.suite).env_id, render_mode="rgb_array", render_size=(size, size)), spec.perturbation
     )
     obs, info = env.reset(seed=spec.seed, options={"task": spec.task, "init_state": spec.init_state})
-    frames, done, success = [env.render()], False, False
+    frames, done, success, queue = [env.render()], False, False, []
     while not done:
-        batch = {k: (v[None] if k != "instruction" else [v]) for k, v in obs.items()}
-        obs, _, terminated, truncated, info = env.step(np.asarray(act(batch))[0])
+        if not queue:  # as the lockstep runner: a chunk is executed before the policy is asked again
+            out = act({k: (v[None] if k != "instruction" else [v]) for k, v in obs.items()})
+            actions = np.asarray(out[0] if isinstance(out, tuple) else out)[0]
+            queue = list(actions) if actions.ndim == 2 else [actions]
+        obs, _, terminated, truncated, info = env.step(queue.pop(0))
         frames.append(env.render())
         done, success = terminated or truncated, bool(info["is_success"])
     env.close()

@@ -43,7 +43,7 @@ def run_unit(unit: Unit, act: ActFn | None = None, pool: EnvPool | None = None) 
         if unit.source not in _worker["actors"]:
             _worker["actors"][unit.source] = load_actor(unit.source)
         actor = _worker["actors"][unit.source]
-        act = actor.act_fn(unit.gamma, unit.flow_steps)
+        act = actor.lockstep_fn(unit.gamma, unit.flow_steps)
         if actor.observation not in _worker["pools"]:  # (obs_mode, image_size)
             _worker["pools"][actor.observation] = EnvPool(*actor.observation)
         pool = _worker["pools"][actor.observation]
@@ -89,6 +89,7 @@ def episode_row(unit: Unit, ep: PolicyEpisode, r: EpisodeResult) -> EpisodeRow:
         error=r.error,
         unit=unit.id,
         actions_digest=r.actions_digest,
+        measures=r.measures,
     )
 
 

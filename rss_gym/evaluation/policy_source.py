@@ -83,10 +83,11 @@ def _takes_no_arguments(fn: Callable) -> bool:
 
 
 class Actor:
-    """A torch policy as batched ``act(batch, gamma, flow_steps)`` -> numpy actions in [-1, 1]."""
+    """A torch policy as batched act functions (numpy actions in [-1, 1]), optionally steered."""
 
     def __init__(self, policy: Callable):
         self.policy = policy
+        self._null_reads: dict[str, bool] = {}
         if isinstance(policy, torch.nn.Module):
             policy.eval()
 
@@ -100,6 +101,18 @@ class Actor:
         return mode or "state", tuple(size) if size else 128
 
     def act_fn(self, gamma: float = 1.0, flow_steps: int | None = None) -> ActFn:
+        """Batched observations -> the (N, action_dim) actions to execute now (steered at ``gamma``)."""
+        return self._fn(gamma, flow_steps, lockstep=False)
+
+    def lockstep_fn(self, gamma: float = 1.0, flow_steps: int | None = None) -> ActFn:
+        """What the lockstep runner takes: batched observations -> (actions, measures). The actions
+        are an rss-gym policy's chunks of ``config.execute`` actions (any other policy's single
+        actions); the measures say per episode of the batch whether its instruction reads as the
+        policy's null (``null_input``) and, when steered, the instruction's share of the output
+        (``instruction_share``, see ``ResidualSteering.share``)."""
+        return self._fn(gamma, flow_steps, lockstep=True)
+
+    def _fn(self, gamma: float, flow_steps: int | None, lockstep: bool) -> ActFn:
         p = self.policy
         call: dict[str, Any] = {}
         if flow_steps is not None:  # passed with each call: the policy itself is left as it is
@@ -107,17 +120,37 @@ class Actor:
                 raise ValueError(f"flow_steps={flow_steps} needs a flow policy (with sample()); got {type(p).__name__}")
             call["steps"] = int(flow_steps)
         model = ResidualSteering(p, gamma=gamma) if gamma != 1.0 else p
+
+        def answer(batch: dict[str, Any], actions: np.ndarray) -> Any:
+            if not lockstep:
+                return actions
+            measures: dict[str, Any] = {"null_input": [float(self.reads_as_null(t)) for t in batch["instruction"]]}
+            share = getattr(model, "share", None) if model is not p else None
+            if share is not None:
+                measures["instruction_share"] = share.cpu().numpy()
+            return actions, measures
+
         if hasattr(p, "act") and hasattr(p, "obs_keys"):  # an rss-gym LanguagePolicy
-            return lambda batch: p.act(batch, model=model, **call)
+            return lambda batch: answer(batch, p.act(batch, model=model, chunk=lockstep, **call))
 
         @torch.no_grad()
-        def act(batch: dict[str, Any]) -> np.ndarray:
+        def act(batch: dict[str, Any]) -> Any:
             out = model(as_batch(batch, [k for k in batch if k != "instruction"])[0], **call)
             if isinstance(out, torch.distributions.Distribution):
                 out = out.mean
-            return torch.as_tensor(out).clamp(-1.0, 1.0).cpu().numpy()
+            return answer(batch, torch.as_tensor(out).clamp(-1.0, 1.0).cpu().numpy())
 
         return act
+
+    def reads_as_null(self, instruction: str) -> bool:
+        """Whether ``instruction`` reaches the policy as its null does (``LanguagePolicy.reads_as_null``;
+        for another policy: it is the null string, by default ``""``); cached per text."""
+        if instruction not in self._null_reads:
+            reads = getattr(self.policy, "reads_as_null", None)
+            self._null_reads[instruction] = (
+                reads(instruction) if callable(reads) else instruction == getattr(self.policy, "null_instruction", "")
+            )
+        return self._null_reads[instruction]
 
 
 class SB3Actor(Actor):
@@ -143,6 +176,7 @@ class SB3Actor(Actor):
         self.encoder = InstructionEncoder.for_space(space["instruction"])
         self.keys = [k for k in space.spaces if k != "instruction"]
         self.policy = self.model
+        self._null_reads = {}
 
     def act_fn(self, gamma: float = 1.0, flow_steps: int | None = None) -> ActFn:
         if flow_steps is not None:
@@ -156,3 +190,13 @@ class SB3Actor(Actor):
             return model.predict(obs, deterministic=True)[0]
 
         return act
+
+    def lockstep_fn(self, gamma: float = 1.0, flow_steps: int | None = None) -> ActFn:
+        act = self.act_fn(gamma, flow_steps)
+        return lambda batch: (act(batch), {"null_input": [float(self.reads_as_null(t)) for t in batch["instruction"]]})
+
+    def reads_as_null(self, instruction: str) -> bool:
+        """Whether the model's encoding of ``instruction`` is that of its null, the empty string."""
+        if instruction not in self._null_reads:
+            self._null_reads[instruction] = bool(np.array_equal(self.encoder(instruction), self.encoder("")))
+        return self._null_reads[instruction]

@@ -11,13 +11,13 @@ import dataclasses
 import json
 import os
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 # Old files name the unsteered training kind "plain"; it is "base" now.
 _OLD_TRAININGS = {"plain": "base"}
-OPTIONAL_KEYS = ("actions_digest",)  # keys added after files were written that lack them
+OPTIONAL_KEYS = ("actions_digest", "measures")  # keys added after files were written that lack them
 
 
 @dataclass(frozen=True)
@@ -52,6 +52,10 @@ class EpisodeRow:
     error: str | None  # set when the env or the policy raised; the episode then counts as a failure
     unit: str  # the work unit that ran it
     actions_digest: str = ""  # of the actions the env received (see rollouts); "" in older files
+    # diagnostics, each a mean over the episode's policy calls: "instruction_share" (steered
+    # methods: ||cond - null|| / ||cond|| of the policy's output, see ResidualSteering.share) and
+    # "null_input" (the share of calls whose instruction reached the policy as its null does)
+    measures: dict[str, float] = field(default_factory=dict)
 
     def to_json(self) -> str:
         return json.dumps(dataclasses.asdict(self), sort_keys=True)

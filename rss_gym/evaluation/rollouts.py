@@ -7,7 +7,7 @@ import time
 import traceback
 import zlib
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -18,8 +18,10 @@ from tqdm import tqdm
 from rss_gym.tasks import suite as get_suite
 from rss_gym.wrappers import InstructionNoise
 
-#: A batch of observations (``{"instruction": [str], "state": (N, d), ...}``) -> (N, action_dim) actions.
-ActFn = Callable[[dict[str, Any]], np.ndarray]
+#: A batch of observations (``{"instruction": [str], "state": (N, d), ...}``) -> (N, action_dim)
+#: actions, or (N, k, action_dim) chunks executed open loop (the policy is asked again for an env
+#: when its chunk is spent), optionally with per-episode measures: ``(actions, {name: (N,) values})``.
+ActFn = Callable[[dict[str, Any]], Any]
 
 
 @dataclass(frozen=True)
@@ -51,6 +53,7 @@ class EpisodeResult:
     seed: int = 0
     error: str | None = None
     actions_digest: str = ""  # SHA-256 (first 16 hex digits) of the float32 actions the env received
+    measures: dict[str, float] = field(default_factory=dict)  # means over the episode's policy calls
 
 
 def episode(suite: str, task: int, init_state: int, perturbation: str = "origin", seed: int = 0) -> Episode:
@@ -105,7 +108,11 @@ def run_episodes(
 ) -> list[EpisodeResult]:
     """Run ``act`` (a batch of observations -> (N, action_dim) actions) on ``specs``, in order.
 
-    ``num_envs`` episodes run in lockstep, one policy call per step for all of them. The results
+    ``num_envs`` episodes run in lockstep, one policy call per step for all of them. An ``act``
+    that answers (N, k, action_dim) chunks is asked, each step, only for the envs whose chunk is
+    spent; one that answers ``(actions, measures)`` (measures: name -> (N,) values, e.g. the
+    steering's instruction share) gets each measure's mean over an episode's calls recorded in
+    its result. The results
     depend only on the specs and their order (and on the policy being deterministic given its
     batch), so the same list gives the same results. An exception in an episode's env, or in
     the policy call, ends the episodes it touches with ``error`` set and ``success=False``.
@@ -136,6 +143,7 @@ def run_episodes(
             seed=spec.seed,
             error=error,
             actions_digest=s["digest"].hexdigest()[:16],
+            measures={k: round(total / n, 6) for k, (total, n) in s["measures"].items()},
         )
         results[s["index"]] = r
         if on_result is not None:
@@ -149,7 +157,7 @@ def run_episodes(
             index, spec = queue.pop(0)
             env = pool.take(spec.suite, spec.perturbation, rewrites)
             slots[i] = {"index": index, "spec": spec, "env": env, "steps": 0, "t0": time.perf_counter(), "info": {}}
-            slots[i]["digest"] = hashlib.sha256()
+            slots[i].update(digest=hashlib.sha256(), queue=[], measures={})
             try:
                 obs, info = env.reset(seed=spec.seed, options={"task": spec.task, "init_state": spec.init_state})
             except Exception as e:  # noqa: BLE001 - recorded in the episode's row
@@ -161,25 +169,37 @@ def run_episodes(
     for i in range(len(slots)):
         start(i)
     while any(s is not None for s in slots):
-        live = [i for i, s in enumerate(slots) if s is not None]
-        first = slots[live[0]]["obs"]
-        batch = {"instruction": [slots[i]["obs"]["instruction"] for i in live]}
-        for key in first:
-            if key != "instruction":
-                batch[key] = np.stack([slots[i]["obs"][key] for i in live])
-        try:
-            actions = np.asarray(act(batch))
-        except Exception as e:  # noqa: BLE001 - the policy failed on this batch: end its episodes
-            message = _error(e)
-            for i in live:
-                finish(i, False, slots[i]["obs"]["instruction"], message)
-                start(i)
-            continue
-        for j, i in enumerate(live):
-            s = slots[i]
-            s["digest"].update(np.asarray(actions[j], dtype=np.float32).tobytes())
+        asking = [i for i, s in enumerate(slots) if s is not None and not s["queue"]]
+        if asking:
+            first = slots[asking[0]]["obs"]
+            batch = {"instruction": [slots[i]["obs"]["instruction"] for i in asking]}
+            for key in first:
+                if key != "instruction":
+                    batch[key] = np.stack([slots[i]["obs"][key] for i in asking])
             try:
-                obs, _, terminated, truncated, info = s["env"].step(actions[j])
+                out = act(batch)
+                measures = {}
+                if isinstance(out, tuple):
+                    out, measures = out
+                actions = np.asarray(out)
+            except Exception as e:  # noqa: BLE001 - the policy failed on this batch: end its episodes
+                message = _error(e)
+                for i in asking:
+                    finish(i, False, slots[i]["obs"]["instruction"], message)
+                    start(i)
+                continue
+            for j, i in enumerate(asking):
+                slots[i]["queue"] = list(actions[j]) if actions.ndim == 3 else [actions[j]]
+                for name, values in measures.items():
+                    total, n = slots[i]["measures"].get(name, (0.0, 0))
+                    slots[i]["measures"][name] = (total + float(values[j]), n + 1)
+        for i, s in enumerate(slots):
+            if s is None:
+                continue
+            action = s["queue"].pop(0)
+            s["digest"].update(np.asarray(action, dtype=np.float32).tobytes())
+            try:
+                obs, _, terminated, truncated, info = s["env"].step(action)
             except Exception as e:  # noqa: BLE001
                 finish(i, False, s["obs"]["instruction"], _error(e))
                 start(i)

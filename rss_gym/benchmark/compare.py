@@ -1,0 +1,175 @@
+"""``rss-gym compare RUN_DIR...``: runs side by side, one table of methods x runs (regimes).
+
+Each run's Table 1 (its destructive perturbations, all suites pooled, then per suite), with every
+method's difference from the same run's base and its 95% Newcombe interval on the episodes both
+have; each run's gamma ablation; and the steering diagnostic: the instruction's share of the
+policy's output in the steered episodes, and the perturbations whose instruction reads as the
+null. Any run directory with ``results.jsonl`` works: the benchmark's, a regime config's, or
+``rss-gym eval`` of a policy of your own.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+from rss_gym.benchmark.analysis import (
+    STEERED,
+    compare,
+    experiment_rows,
+    format_gamma,
+    group_by,
+    mean_measure,
+    method_rows,
+    ordered,
+    perturbation_columns,
+    tally,
+)
+from rss_gym.benchmark.regimes import run_regime
+from rss_gym.evaluation.labels import METHODS
+from rss_gym.evaluation.results import EpisodeRow, read_rows
+from rss_gym.tasks import suites as all_suites
+
+
+class Run:
+    """A run directory's rows and metadata, and the regime it ran in."""
+
+    def __init__(self, run_dir: str | Path):
+        self.dir = Path(run_dir)
+        results = self.dir / "results.jsonl"
+        if not results.is_file():
+            raise FileNotFoundError(f"{results} not found: {self.dir} is no run directory")
+        self.rows = read_rows(results)
+        meta_path = self.dir / "run.json"
+        self.meta = json.loads(meta_path.read_text()) if meta_path.is_file() else {}
+        regime = run_regime(self.dir, self.meta)
+        self.regime = regime.label if regime else "regime not recorded"
+        self.name = self.meta.get("name") or self.dir.name
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f}%"
+
+
+def _cell(rows: list[EpisodeRow], base: list[EpisodeRow] | None) -> str:
+    t = tally(rows)
+    if not t.n:
+        return "-"
+    low, high = t.interval
+    text = f"{_pct(t.rate)} [{100 * low:.0f}-{100 * high:.0f}]"
+    if base is not None:
+        c = compare(rows, base)
+        if c.control.n and c.treated.n:
+            lo, hi = c.interval
+            text += f" ({100 * c.difference:+.1f} [{100 * lo:+.1f}, {100 * hi:+.1f}])"
+    return text
+
+
+def methods_table(runs: Sequence[Run], suite: str | None = None, column: str | None = None) -> list[str]:
+    """Runs x methods on Table 1's episodes (of ``suite`` and ``column`` if given)."""
+    lines = [
+        "| run | regime | episodes per method | " + " | ".join(METHODS) + " |",
+        "|---|---|---:|" + "---:|" * len(METHODS),
+    ]
+    for run in runs:
+        rows = method_rows(run.rows, "destructive", run.meta)
+        rows = [r for r in rows if (suite is None or r.suite == suite) and (column is None or r.perturbation == column)]
+        by_method = group_by(rows, lambda r: r.method)
+        base = by_method.get("base")
+        counts = sorted({len(v) for v in by_method.values()})
+        n = "-" if not counts else f"{counts[0]:,}" if len(counts) == 1 else f"{counts[0]:,}-{counts[-1]:,}"
+        cells = [_cell(by_method.get(m, []), None if m == "base" else base) for m in METHODS]
+        lines.append(f"| {run.name} | {run.regime} | {n} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
+def gamma_table(runs: Sequence[Run]) -> list[str]:
+    """Each run's steering-coefficient ablation: success per training and gamma, pooled over its columns."""
+    gammas = sorted({float(r.gamma) for run in runs for r in experiment_rows(run.rows, "gamma")})
+    if not gammas:
+        return []
+    lines = [
+        "| run | regime | training | " + " | ".join(f"γ {format_gamma(g)}" for g in gammas) + " |",
+        "|---|---|---|" + "---:|" * len(gammas),
+    ]
+    for run in runs:
+        rows = experiment_rows(run.rows, "gamma")
+        for training, group in sorted(group_by(rows, lambda r: r.training).items()):
+            by_gamma = group_by(group, lambda r: float(r.gamma))
+            base = by_gamma.get(1.0)
+            cells = [_cell(by_gamma[g], None if g == 1.0 else base) if g in by_gamma else "-" for g in gammas]
+            lines.append(f"| {run.name} | {run.regime} | {training} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
+def share_table(runs: Sequence[Run]) -> list[str]:
+    """Mean instruction share of the steered episodes, per run, training and suite."""
+    suites = ordered((r.suite for run in runs for r in run.rows), all_suites())
+    lines = [
+        "| run | regime | method | " + " | ".join(suites) + " |",
+        "|---|---|---|" + "---:|" * len(suites),
+    ]
+    found = False
+    for run in runs:
+        steered = [
+            r
+            for r in method_rows(run.rows, "destructive", run.meta)
+            if r.method in STEERED and "instruction_share" in r.measures
+        ]
+        for method, group in sorted(group_by(steered, lambda r: r.method).items()):
+            found = True
+            by_suite = group_by(group, lambda r: r.suite)
+            cells = [f"{mean_measure(by_suite[s], 'instruction_share'):.3f}" if s in by_suite else "-" for s in suites]
+            lines.append(f"| {run.name} | {run.regime} | {method} | " + " | ".join(cells) + " |")
+    return lines + [""] if found else []
+
+
+def null_inputs(runs: Sequence[Run]) -> list[str]:
+    """Per run, the perturbations whose instruction reached the policy as its null in every call."""
+    lines = []
+    for run in runs:
+        rows = [r for r in run.rows if "null_input" in r.measures]
+        if not rows:
+            continue
+        by_label = group_by(rows, lambda r: r.perturbation)
+        null = {label: sum(r.measures["null_input"] == 1.0 for r in g) / len(g) for label, g in by_label.items()}
+        read = [f"{label} ({100 * share:.0f}% of episodes)" for label, share in null.items() if share > 0]
+        lines.append(f"- {run.name} ({run.regime}): " + (", ".join(read) if read else "none"))
+    return lines + [""] if lines else []
+
+
+def render_comparison(runs: Sequence[Run]) -> str:
+    """The markdown of ``rss-gym compare``."""
+    runs = list(runs)
+    lines = [
+        "# Runs side by side",
+        "",
+        "Success on Table 1's episodes (its destructive perturbations) per method, with its 95% Wilson "
+        "interval; in parentheses, the change from the same run's base in points, with its 95% Newcombe "
+        "interval, on the cells both have. An interval that excludes 0 is a clear difference.",
+        "",
+        "## Table 1, all suites pooled",
+        "",
+        *methods_table(runs),
+    ]
+    columns = list(dict.fromkeys(c for run in runs for c in perturbation_columns(run.rows, run.meta, "destructive")))
+    if "Origin" in columns:
+        lines += ["## Origin, all suites pooled", "", *methods_table(runs, column="Origin")]
+    for suite in ordered((r.suite for run in runs for r in run.rows), all_suites()):
+        lines += [f"## Table 1, {suite}", "", *methods_table(runs, suite=suite)]
+    if gamma := gamma_table(runs):
+        lines += ["## Steering-coefficient ablation", "", "Pooled over the ablation's perturbations.", "", *gamma]
+    if share := share_table(runs):
+        lines += [
+            "## The instruction's share of the output",
+            "",
+            "Mean over the steered episodes of Table 1 of ||cond - null|| / ||cond|| (a Gaussian's mean; a flow "
+            "policy's velocity, averaged over the denoising steps): the paper's Proposition 1 says RAS helps where "
+            "it is small.",
+            "",
+            *share,
+        ]
+    if null := null_inputs(runs):
+        lines += ["## Instructions that read as the null", "", *null]
+    return "\n".join(lines).rstrip() + "\n"
