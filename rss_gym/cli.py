@@ -355,7 +355,11 @@ def paraphrase(
 
 @main.command()
 @click.option(
-    "--quick", "preset", flag_value="quick", default=True, help="the quick preset (default; ~15 min on 2 cores)"
+    "--quick",
+    "preset",
+    flag_value="quick",
+    default=True,
+    help="the quick preset (default; 15-65 min on 2 cores, by the machine: see --estimate)",
 )
 @click.option("--full", "preset", flag_value="full", help="the paper's protocol (50 episodes per task)")
 @click.option(

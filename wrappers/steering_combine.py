@@ -353,8 +353,11 @@ def instruction_share(branches: list[tuple[torch.Tensor | None, torch.Tensor | N
     pairs = [(c, n) for c, n in branches if c is not None and n is not None and c.dim() > 0]
     if not pairs or any(c.shape != pairs[0][0].shape for c, _ in pairs):
         return None
-    cond = torch.stack([c for c, _ in pairs]).detach().float().flatten(2)  # (steps, B, D)
-    null = torch.stack([n for _, n in pairs]).detach().float().flatten(2)
+    if len(pairs) == 1:  # one step (a Gaussian's call): no stacking
+        cond, null = (x.detach().reshape(x.shape[0], -1) for x in pairs[0])
+        return (cond - null).norm(dim=1) / cond.norm(dim=1).clamp(min=1e-8)
+    cond = torch.stack([c for c, _ in pairs]).detach().flatten(2)  # (steps, B, D)
+    null = torch.stack([n for _, n in pairs]).detach().flatten(2)
     return ((cond - null).norm(dim=2) / cond.norm(dim=2).clamp(min=1e-8)).mean(0)
 
 

@@ -5,7 +5,9 @@
 The bare loop is the least a BC step can cost here: a plain 3x256 MLP on the state and a one-hot
 of the task, squared error, Adam, the batch gathered from tensors. ``train_bc`` adds the text
 encoder, FiLM, the Gaussian head's scale, condition dropout, EMA, gradient clipping and the
-schedule; with ``--mcsi-k`` it also times an MCSI step as the quick preset takes it (one of the K
+schedule. The minimal loop over the same model (the same policy, batch, precision and data; its
+loss, backward and AdamW, nothing else) isolates what ``train_bc`` itself adds: its rows give
+their speed as a share of that loop's (1.00x: no overhead). With ``--mcsi-k`` it also times an MCSI step as the quick preset takes it (one of the K
 points of each sample's neighbourhood drawn per step, ``--mcsi-draws 1``, on the same batch).
 ``--precisions fp32,bf16`` times each precision side by side (``TrainConfig.precision``), and
 ``--pointer`` the benchmark's policy with the pointer, e.g. at its batch of 1024:
@@ -63,6 +65,39 @@ def bare_loop(data: DemoDataset, steps: int, batch: int) -> float:
     return time.perf_counter() - start
 
 
+def same_model_loop(
+    data: DemoDataset, steps: int, batch: int, text_encoder: str, precision: str = "auto", pointer: bool = False
+) -> float:
+    """Seconds for ``steps`` steps of the least a loop over ``train_bc``'s own model can do: the same
+    policy, batch, precision and data, its loss, backward and AdamW, nothing else (no condition
+    dropout, EMA, clipping or schedule)."""
+    from rss_gym.policies.training import uses_bf16
+
+    state_dim = data.demos[0].obs["state"].shape[1]
+    slots = state_slots() if pointer else None
+    policy = build_policy(PolicyConfig(head="gaussian", state_dim=state_dim, text_encoder=text_encoder, slots=slots))
+    policy.text(sorted({d.instruction for d in data.demos}))
+    states = torch.as_tensor(np.concatenate([d.obs["state"] for d in data.demos])).float()
+    actions = torch.as_tensor(np.concatenate([d.actions for d in data.demos]))[:, None]
+    texts = [d.instruction for d in data.demos for _ in range(len(d.actions))]
+    policy.state_encoder.fit(states)
+    policy.fit_text(texts)
+    policy.train()
+    opt = torch.optim.AdamW([p for p in policy.parameters() if p.requires_grad], lr=1e-3, fused=True)
+    bf16 = uses_bf16(precision)
+    gen = torch.Generator().manual_seed(0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        b = torch.randint(len(states), (batch,), generator=gen)
+        obs = {"state": states[b], "instruction": [texts[i] for i in b.tolist()]}
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+            loss = policy.loss(obs, actions[b]).float().mean()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+    return time.perf_counter() - start
+
+
 def library(
     data: DemoDataset,
     steps: int,
@@ -101,11 +136,16 @@ def main() -> None:
         collect_demos("goal", args.demos, 20, noise=0.1, seed=0, progress=False)
     data = DemoDataset(args.demos)
     runs = {"bare MLP loop (state + task one-hot)": lambda: bare_loop(data, args.steps, args.batch)}
+    minimal: dict[str, str] = {}  # train_bc's row -> the minimal loop over the same model
     precisions = args.precisions.split(",")
     for enc in args.text_encoders.split(","):
         for prec in precisions:
             tag = f", {prec}" if len(precisions) > 1 else ""
             common = {"precision": prec, "pointer": args.pointer}
+            minimal[f"train_bc, {enc}{tag}"] = f"minimal loop, same model, {enc}{tag}"
+            runs[minimal[f"train_bc, {enc}{tag}"]] = lambda e=enc, c=common: same_model_loop(
+                data, args.steps, args.batch, e, **c
+            )
             runs[f"train_bc, {enc}{tag}"] = lambda e=enc, c=common: library(data, args.steps, args.batch, e, **c)
             if args.mcsi_k:
                 runs[f"train_bc, {enc}{tag}, MCSI K={args.mcsi_k}, {args.mcsi_draws} drawn"] = lambda e=enc, c=common: (
@@ -118,11 +158,17 @@ def main() -> None:
     bare = seconds[next(iter(runs))]
     pointer = ", pointer" if args.pointer else ""
     print(f"{len(data)} samples, batch {args.batch}{pointer}, {args.steps} steps, {torch.get_num_threads()} threads")
-    print("| loop | steps/s | time per step vs bare (median of per-round ratios) |")
-    print("|---|---:|---:|")
+    print("| loop | steps/s | time per step vs bare | speed vs the minimal loop over the same model |")
+    print("|---|---:|---:|---:|")
     for name, secs in seconds.items():
         ratio = statistics.median(s / b for s, b in zip(secs, bare, strict=True))
-        print(f"| {name} | {args.steps / statistics.median(secs):.0f} | {ratio:.2f}x |")
+        row = f"| {name} | {args.steps / statistics.median(secs):.0f} | {ratio:.2f}x |"
+        if name in minimal:  # the same rounds side by side: the minimal loop's time over train_bc's
+            same = statistics.median(m / s for m, s in zip(seconds[minimal[name]], secs, strict=True))
+            row += f" {same:.2f}x |"
+        else:
+            row += " |"
+        print(row)
 
 
 if __name__ == "__main__":

@@ -26,11 +26,11 @@ import torch
 from rss_gym.benchmark.config import BenchmarkConfig
 from rss_gym.benchmark.plan import SHARED, build_units, demo_suites, policy_config, policy_jobs
 from rss_gym.demos.rollout import DEMO_INIT_OFFSET, DemoJob, run_demo, run_many
+from rss_gym.evaluation.policy_source import Actor
 from rss_gym.evaluation.rollouts import EnvPool, episode, run_episodes
 from rss_gym.expert import expert
 from rss_gym.policies import build_policy
 from rss_gym.tasks import suite as get_suite
-from rss_gym.wrappers import ResidualSteering
 
 
 @dataclass(frozen=True)
@@ -208,10 +208,10 @@ def measure_rates(config: BenchmarkConfig) -> Rates:
         torch.set_num_threads(1)
         policy = next(iter(policies.values())).eval()
         first, pool = suites[0], EnvPool()
-        steered = ResidualSteering(policy, gamma=config.eval.gamma)
-        _lockstep_step(policy.act, first, batch, pool)  # makes the envs
-        plain = _lockstep_step(policy.act, first, batch, pool) - env_step[first]
-        steered_step = _lockstep_step(lambda obs: policy.act(obs, model=steered), first, batch, pool) - env_step[first]
+        actor = Actor(policy)  # as a worker runs it: chunks executed open loop, the measures recorded
+        _lockstep_step(actor.lockstep_fn(1.0), first, batch, pool)  # makes the envs
+        plain = _lockstep_step(actor.lockstep_fn(1.0), first, batch, pool) - env_step[first]
+        steered_step = _lockstep_step(actor.lockstep_fn(config.eval.gamma), first, batch, pool) - env_step[first]
         pool.close()
         return Rates(demo, env_step, reset, length, train_step, plain, steered_step, build, load, worker_start, frame)
     finally:

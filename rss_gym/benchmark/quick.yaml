@@ -1,6 +1,6 @@
 # The benchmark's configuration, with its documented defaults: the quick preset.
 #
-# `rss-gym benchmark` runs this preset unless told otherwise (15-50 minutes on 2 CPU cores, by the
+# `rss-gym benchmark` runs this preset unless told otherwise (15-65 minutes on 2 CPU cores, by the
 # machine: `rss-gym benchmark --estimate` prints the plan and its estimate for yours);
 # `--full` starts from full.yaml instead (the paper's protocol: 50 episodes per task, and the OOD
 # and denoising-steps experiments, which the quick preset leaves out to fit its time). A file
