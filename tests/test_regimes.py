@@ -221,7 +221,8 @@ def test_the_untrained_null_regime_trains_without_dropout_and_steers_with_the_em
     from rss_gym.demos import collect_demos
     from rss_gym.policies import load_policy
 
-    demos = collect_demos("goal", tmp_path / "goal.hdf5", 1, tasks=[0, 1], workers=1, progress=False)
+    demos = tmp_path / "goal.hdf5"
+    collect_demos("goal", demos, 1, tasks=[0, 1], workers=1, progress=False)
     fed: list[str] = []
     loss = GaussianPolicy.loss
 
@@ -251,9 +252,9 @@ def test_compare_gives_the_numbers_of_each_runs_own_report(tmp_path):
     learned = {"policy": {"head": "gaussian", "null_instruction": "token"}, "train": {"cond_dropout": 0.1}}
     run = _run(tmp_path, "a", learned, base_ok=13, ras_ok=17, share=0.5)
     report = write_report(run).read_text()
-    table1 = report.split("## Table 1")[1].split("\n## ")[0]
-    base_line = next(x for x in table1.splitlines() if x.startswith("| base |"))
-    ras_line = next(x for x in table1.splitlines() if x.startswith("| +RAS |"))
+    table1 = report.split("\n## Table 1: destructive perturbations\n")[1].split("\n## ")[0]
+    base_line = next(x for x in table1.splitlines() if x.startswith("| base |")).replace("**", "")
+    ras_line = next(x for x in table1.splitlines() if x.startswith("| +RAS |")).replace("**", "")
     compared = render_comparison([Run(run)]).split("## Table 1, all suites pooled")[1].split("##")[0]
     line = next(x for x in compared.splitlines() if x.startswith("| a |"))
     # base: Origin 26/40 and Blank 4/40 = 30/80; +RAS on Origin 34/40, against base's Origin 26/40
