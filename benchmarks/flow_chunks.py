@@ -1,12 +1,12 @@
-"""The flow head's chunk execution, measured: success on Origin and evaluation cost per k.
+"""A regime's base policy on Origin: success and evaluation cost per executed chunk length k.
 
     python benchmarks/flow_chunks.py [--regime flow-learned] [--executes 1,2,5,10]
                                      [--gaussian runs/quick/policies/all/base] [--episodes 5]
                                      [--out runs/flow_chunks]
 
-Trains the regime's base policy (the quick preset's all-suite recipe with the flow head: its
-horizon H, 10 Euler steps) on the quick preset's demonstrations (the cache ``runs/demos``, or
-collected there), as ``rss-gym benchmark --config <regime>`` trains it; then evaluates it on
+Trains the regime's base policy (the quick preset's all-suite recipe with the regime's head and
+null; for the flow head its horizon H and 10 Euler steps) on the quick preset's demonstrations
+(the cache ``runs/demos``, or collected there), as ``rss-gym benchmark --config <regime>`` trains it; then evaluates it on
 Origin, ``--episodes`` fixed initial states per task of every suite (the quick run's Origin
 episodes), executing the first k actions of each chunk open loop for each k of ``--executes``,
 unsteered and steered at gamma 1.5 on Goal. The Gaussian base given with ``--gaussian`` (the quick
@@ -83,13 +83,12 @@ def main() -> None:
         futures = [pool.submit(run_variant, *v, args.episodes) for v in variants]
         results = [f.result() for f in futures]
     (out / "results.json").write_text(json.dumps(results, indent=2))
-    print(
-        f"\nOrigin, {args.episodes} episodes per task; flow: H {horizon}, {config.policy.head} trained as {args.regime}"
-    )
+    print(f"\nOrigin, {args.episodes} episodes per task; {config.policy.head} (H {horizon}) trained as {args.regime}")
     print("| policy | k | γ | " + " | ".join(names) + " | pooled | s / episode |")
     print("|---|---:|---:|" + "---:|" * (len(names) + 2))
+    head = config.policy.head
     for r in results:
-        kind = "flow" if r["execute"] is not None else "gaussian"
+        kind = f"{head} ({args.regime})" if r["source"] == str(source) else "gaussian (--gaussian)"
         cells = [f"{100 * r['success'][n]:.0f}%" if n in r["success"] else "-" for n in names]
         pooled = float(np.mean(list(r["success"].values())))
         k = r["execute"] if r["execute"] is not None else "-"
