@@ -172,9 +172,8 @@ class SteeringRule:
         needs both branches, to weigh each sample."""
         weight = None
         if self.adaptive is not None and cond is not None:
-            d = delta_norm(cond, null)
-            if d is not None:
-                ratio = d / first_tensor(cond).flatten(1).norm(dim=1).clamp(min=1e-8)
+            ratio = instruction_share([(first_tensor(cond), first_tensor(null))])
+            if ratio is not None:
                 weight = (ratio / self.adaptive).clamp(0.0, 1.0)
         if weight is None and (gamma is None or gamma is self._gamma):
             return self._combination

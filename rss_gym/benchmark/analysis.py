@@ -167,3 +167,11 @@ def mean_measure(rows: Iterable[EpisodeRow], name: str) -> float | None:
     """The mean of an episode measure (``EpisodeRow.measures``) over the rows that have it."""
     values = [r.measures[name] for r in rows if name in r.measures]
     return sum(values) / len(values) if values else None
+
+
+def null_read_columns(rows: Iterable[EpisodeRow]) -> dict[str, float]:
+    """Per column (perturbation label), the share of its episodes whose instruction reached the
+    policy as its null in every call (``measures.null_input`` 1.0); columns with none left out."""
+    groups = group_by([r for r in rows if "null_input" in r.measures], lambda r: r.perturbation)
+    shares = {label: sum(r.measures["null_input"] == 1.0 for r in g) / len(g) for label, g in groups.items()}
+    return {label: share for label, share in shares.items() if share > 0}

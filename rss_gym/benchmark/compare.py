@@ -22,6 +22,7 @@ from rss_gym.benchmark.analysis import (
     group_by,
     mean_measure,
     method_rows,
+    null_read_columns,
     ordered,
     perturbation_columns,
     tally,
@@ -129,12 +130,9 @@ def null_inputs(runs: Sequence[Run]) -> list[str]:
     """Per run, the perturbations whose instruction reached the policy as its null in every call."""
     lines = []
     for run in runs:
-        rows = [r for r in run.rows if "null_input" in r.measures]
-        if not rows:
+        if not any("null_input" in r.measures for r in run.rows):
             continue
-        by_label = group_by(rows, lambda r: r.perturbation)
-        null = {label: sum(r.measures["null_input"] == 1.0 for r in g) / len(g) for label, g in by_label.items()}
-        read = [f"{label} ({100 * share:.0f}% of episodes)" for label, share in null.items() if share > 0]
+        read = [f"{label} ({100 * share:.0f}% of episodes)" for label, share in null_read_columns(run.rows).items()]
         lines.append(f"- {run.name} ({run.regime}): " + (", ".join(read) if read else "none"))
     return lines + [""] if lines else []
 

@@ -29,6 +29,7 @@ from rss_gym.benchmark.analysis import (
     main_gamma,
     mean_measure,
     method_rows,
+    null_read_columns,
     numbers,
     ordered,
     perturbation_columns,
@@ -271,12 +272,7 @@ def _share_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
                 for c in columns
             ]
             lines.append(f"| {method} | {suite} | " + " | ".join(cells) + " |")
-    null = group_by([r for r in selected if "null_input" in r.measures], lambda r: r.perturbation)
-    read = [
-        f"{c} ({100 * sum(r.measures['null_input'] == 1.0 for r in g) / len(g):.0f}%)"
-        for c, g in null.items()
-        if any(r.measures["null_input"] == 1.0 for r in g)
-    ]
+    read = [f"{c} ({100 * share:.0f}%)" for c, share in null_read_columns(selected).items()]
     lines += [
         "",
         "Episodes whose instruction reached the policy as its null does: "
