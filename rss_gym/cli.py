@@ -531,12 +531,18 @@ def _rewrite_source(value: str | None, model: str | None, key_env: str) -> tuple
 @main.command()
 @click.argument("run_dirs", nargs=-1, required=True, type=click.Path(exists=True, file_okay=False))
 @click.option("--out", default=None, type=click.Path(dir_okay=False), help="also write the markdown here")
+@click.option(
+    "--against",
+    default=None,
+    type=click.Path(exists=True, file_okay=False),
+    help="also compare every run's methods with this run's base (e.g. an untrained-null regime's)",
+)
 @OVERWRITE
-def compare(run_dirs, out, overwrite) -> None:
+def compare(run_dirs, out, against, overwrite) -> None:
     """Put runs side by side: Table 1 per method and run, each method's change from its run's base."""
     if out is not None:
         refuse_existing(Path(out), overwrite)
-    text = render_comparison([Run(d) for d in run_dirs])
+    text = render_comparison([Run(d) for d in run_dirs], Run(against) if against else None)
     click.echo(text, nl=False)
     if out is not None:
         atomic_text(Path(out), text)

@@ -260,3 +260,27 @@ def test_compare_gives_the_numbers_of_each_runs_own_report(tmp_path):
     # base: Origin 26/40 and Blank 4/40 = 30/80; +RAS on Origin 34/40, against base's Origin 26/40
     assert "37.5 [" in base_line and "37.5% [" in line
     assert "85.0 (+20.0)" in ras_line and "85.0% [" in line and "(+20.0 [" in line
+
+
+def test_compare_against_another_runs_base_is_the_papers_contrast(tmp_path):
+    # The paper's Table 1 takes its base rows from pi0 (no dropout) and its +RAS rows from a policy
+    # trained with dropout: --against puts every run's methods against one run's base.
+    learned = {"policy": {"head": "gaussian", "null_instruction": "empty"}, "train": {"cond_dropout": 0.1}}
+    untrained = {"policy": {"head": "gaussian", "null_instruction": "empty"}, "train": {"cond_dropout": 0.0}}
+    a = _run(tmp_path, "a", learned, base_ok=14, ras_ok=18)
+    b = _run(tmp_path, "b", untrained, base_ok=10, ras_ok=4)
+    text = render_comparison([Run(a)], against=Run(b))
+    own = text.split("## Table 1, all suites pooled")[1].split("##")[0]
+    assert "(+20.0 [" in next(x for x in own.splitlines() if x.startswith("| a |"))  # +RAS 36/40 vs a's Origin 28/40
+    section = text.split("## Against the base of b (gaussian, untrained null)")[1]
+    pooled = section.split("### Table 1, all suites pooled")[1].split("###")[0]
+    line = next(x for x in pooled.splitlines() if x.startswith("| a |"))
+    # a's base 32/80 against b's 24/80 (+10.0); a's +RAS 36/40 against b's Origin base 20/40 (+40.0)
+    base_cell, ras_cell = line.split(" | ")[3:5]
+    assert base_cell.startswith("40.0% [") and "(+10.0 [" in base_cell
+    assert ras_cell.startswith("90.0% [") and "(+40.0 [" in ras_cell
+    assert "### Table 1, goal" in section
+    result = CliRunner().invoke(main, ["compare", str(a), "--against", str(b)])
+    assert result.exit_code == 0, result.output
+    assert result.output == text
+    assert "## Against" not in render_comparison([Run(a)])

@@ -67,20 +67,28 @@ def _cell(rows: list[EpisodeRow], base: list[EpisodeRow] | None) -> str:
     return text
 
 
-def methods_table(runs: Sequence[Run], suite: str | None = None, column: str | None = None) -> list[str]:
-    """Runs x methods on Table 1's episodes (of ``suite`` and ``column`` if given)."""
+def _table1(run: Run, suite: str | None, column: str | None) -> dict[str, list[EpisodeRow]]:
+    rows = method_rows(run.rows, "destructive", run.meta)
+    rows = [r for r in rows if (suite is None or r.suite == suite) and (column is None or r.perturbation == column)]
+    return group_by(rows, lambda r: r.method)
+
+
+def methods_table(
+    runs: Sequence[Run], suite: str | None = None, column: str | None = None, against: Run | None = None
+) -> list[str]:
+    """Runs x methods on Table 1's episodes (of ``suite`` and ``column`` if given); each change is
+    from the run's own base, or from ``against``'s base (then on the cells the two runs share)."""
     lines = [
         "| run | regime | episodes per method | " + " | ".join(METHODS) + " |",
         "|---|---|---:|" + "---:|" * len(METHODS),
     ]
+    reference = None if against is None else _table1(against, suite, column).get("base")
     for run in runs:
-        rows = method_rows(run.rows, "destructive", run.meta)
-        rows = [r for r in rows if (suite is None or r.suite == suite) and (column is None or r.perturbation == column)]
-        by_method = group_by(rows, lambda r: r.method)
-        base = by_method.get("base")
+        by_method = _table1(run, suite, column)
+        base = by_method.get("base") if against is None else reference
         counts = sorted({len(v) for v in by_method.values()})
         n = "-" if not counts else f"{counts[0]:,}" if len(counts) == 1 else f"{counts[0]:,}-{counts[-1]:,}"
-        cells = [_cell(by_method.get(m, []), None if m == "base" else base) for m in METHODS]
+        cells = [_cell(by_method.get(m, []), None if m == "base" and against is None else base) for m in METHODS]
         lines.append(f"| {run.name} | {run.regime} | {n} | " + " | ".join(cells) + " |")
     return lines + [""]
 
@@ -137,8 +145,28 @@ def null_inputs(runs: Sequence[Run]) -> list[str]:
     return lines + [""] if lines else []
 
 
-def render_comparison(runs: Sequence[Run]) -> str:
-    """The markdown of ``rss-gym compare``."""
+def against_sections(runs: Sequence[Run], against: Run) -> list[str]:
+    """Every run's methods, its base included, against ``against``'s base: the contrast of two
+    trainings, e.g. the paper's (its base rows from pi0 trained without dropout, its +RAS rows
+    from a policy trained with it)."""
+    lines = [
+        f"## Against the base of {against.name} ({against.regime})",
+        "",
+        f"The same success rates; in parentheses, the change from the base of run {against.name} on the "
+        "cells both runs have, with its 95% Newcombe interval (the two runs' episodes are matched by suite, "
+        "task, initial state and perturbation, not by policy).",
+        "",
+        "### Table 1, all suites pooled",
+        "",
+        *methods_table(runs, against=against),
+    ]
+    for suite in ordered((r.suite for run in runs for r in run.rows), all_suites()):
+        lines += [f"### Table 1, {suite}", "", *methods_table(runs, suite=suite, against=against)]
+    return lines
+
+
+def render_comparison(runs: Sequence[Run], against: Run | None = None) -> str:
+    """The markdown of ``rss-gym compare`` (with ``--against``: also every run against that run's base)."""
     runs = list(runs)
     lines = [
         "# Runs side by side",
@@ -170,4 +198,6 @@ def render_comparison(runs: Sequence[Run]) -> str:
         ]
     if null := null_inputs(runs):
         lines += ["## Instructions that read as the null", "", *null]
+    if against is not None:
+        lines += against_sections(runs, against)
     return "\n".join(lines).rstrip() + "\n"
