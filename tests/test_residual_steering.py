@@ -246,6 +246,33 @@ def test_adaptive_mode_falls_back_to_cond_when_the_instruction_says_nothing():
     assert not torch.allclose(partial, lin(cond, null, 3.0)) and not torch.allclose(partial, cond)
 
 
+def test_guard_mode_steers_less_as_the_instructions_share_grows():
+    # The opposite weighing of adaptive: full steering where the instruction barely moves the
+    # output, none from tau on (docs/regimes.md, issue 20's item 6).
+    policy = OutsidePolicy()
+    o = obs()
+    o["state"][: len(o["state"]) // 2] *= 4.0  # larger ||cond||: a smaller share for half the batch
+    with torch.no_grad():
+        cond, null = reference(policy, o, 3.0)
+    share = (cond - null).norm(dim=1) / cond.norm(dim=1)
+    assert share.min() < share.max() / 1.2
+    tau = float(share.min() + share.max()) / 2  # between the two halves' shares
+    out = ResidualSteering(policy, gamma=3.0, guard=tau)(o)
+    gamma = (1.0 + (3.0 - 1.0) * (1.0 - share / tau).clamp(0.0, 1.0))[:, None]
+    torch.testing.assert_close(out, null + gamma * (cond - null))
+    above = share >= tau  # these samples are left as the conditional output
+    assert above.any() and (~above).any()
+    torch.testing.assert_close(out[above], cond[above])
+    assert not torch.allclose(out[~above], cond[~above])
+    # a guard beyond every share steers nearly as plain RAS; guard and adaptive exclude each other
+    loose = ResidualSteering(policy, gamma=3.0, guard=1e6)(o)
+    torch.testing.assert_close(loose, lin(cond, null, 3.0), rtol=1e-4, atol=1e-4)
+    with pytest.raises(ValueError, match="give one"):
+        ResidualSteering(policy, adaptive=0.1, guard=0.1)
+    with pytest.raises(ValueError, match="guard must be a positive threshold, got 0"):
+        ResidualSteering(policy, guard=0)
+
+
 def _small_flow(cls=FlowPolicy):
     torch.manual_seed(0)
     return cls(PolicyConfig(head="flow", state_dim=3, horizon=4, flow_steps=5, hidden=32, text_dim=16)).eval()
@@ -265,6 +292,27 @@ def test_flow_policy_is_guided_at_every_denoising_step():
             x = x + 0.2 * v
     torch.testing.assert_close(out, x)
     assert steered.calls == 5  # one batched call per step
+
+
+def test_a_guarded_flow_policy_weighs_every_denoising_steps_velocity_by_its_share():
+    policy = _small_flow()
+    o = obs(b=3)
+    noise = torch.randn(3, 4, 4)
+    tau = 0.5
+    with torch.no_grad():
+        out = ResidualSteering(policy, gamma=2.0, guard=tau)(o, noise=noise)
+        x, null_obs = noise.clone(), {**o, "instruction": [policy.null_instruction] * 3}
+        weights = []
+        for i in range(5):
+            t = torch.full((3,), i / 5)
+            cond, null = policy.velocity(x, t, o), policy.velocity(x, t, null_obs)
+            share = (cond - null).flatten(1).norm(dim=1) / cond.flatten(1).norm(dim=1)
+            w = (1.0 - share / tau).clamp(0.0, 1.0)
+            weights.append(w)
+            x = x + 0.2 * (null + (1.0 + w[:, None, None]) * (cond - null))
+    torch.testing.assert_close(out, x)
+    weights = torch.stack(weights)
+    assert torch.all((weights > 0) & (weights < 1))  # each step steered, by less than plain RAS
 
 
 def test_flow_context_is_computed_once_per_sample_and_matches_the_per_step_guide():

@@ -52,7 +52,7 @@ class ResidualSteering:
     policy reaches the caller as it is: it never changes the path.
 
     The knobs (``formulation``, ``gamma``, ``rescale``, ``start`` / ``stop``, ``schedule``,
-    ``progress``, ``adaptive``, ``log_std``) are :class:`SteeringRule`'s, after diffusers'
+    ``progress``, ``adaptive``, ``guard``, ``log_std``) are :class:`SteeringRule`'s, after diffusers'
     guiders; :attr:`rule` holds them. With gamma at its identity value (1 for ``"null"``, 0 for
     ``"cond"``) no second pass is run. ``diagnostics=True`` keeps the last call's branches in
     :attr:`last` (a :class:`SteeringOutput`).
@@ -93,6 +93,7 @@ class ResidualSteering:
         schedule: str | Callable[[float], float] = "constant",
         progress: Callable[[Any], float] | None = None,
         adaptive: float | None = None,
+        guard: float | None = None,
         log_std: bool = False,
         batched: bool = True,
         diagnostics: bool = False,
@@ -106,6 +107,7 @@ class ResidualSteering:
             schedule=schedule,
             progress=progress,
             adaptive=adaptive,
+            guard=guard,
             log_std=log_std,
         )
         self.policy, self.instruction_key = policy, instruction_key
@@ -296,7 +298,7 @@ class ResidualSteering:
             if not self._takes_doubled(both, b, unknown=True):
                 doubled = None
 
-        steady = rule.constant and not rule.is_identity() and rule.adaptive is None and not self.diagnostics
+        steady = rule.constant and not rule.is_identity() and not rule.weighs_samples and not self.diagnostics
         if steady and doubled is not None and self._doubled_checked:
             # every step the same: one velocity at 2B and one combination, and no more work than that
             combination = rule.combination()

@@ -94,7 +94,10 @@ class SteeringRule:
     (``constant``, ``linear_decay``, ``linear_rise`` or a callable ``progress -> gamma``) and
     ``progress`` (maps the sampler's t to [0, 1]; default: its mean). ``adaptive=tau`` falls back
     toward the conditional output when ||delta|| / ||cond|| is under tau, i.e. when the
-    instruction carries no signal. With gamma at its identity value (1 for ``"null"``, 0 for
+    instruction carries no signal; ``guard=tau`` does the opposite, steering less as the share
+    grows and not at all from tau on (gamma_eff = 1 + (gamma - 1) * clamp(1 - share / tau, 0, 1)):
+    RAS hurts most where a corrupted instruction moves the output far from the null
+    (docs/regimes.md, issue 20's item 6). With gamma at its identity value (1 for ``"null"``, 0 for
     ``"cond"``) the output is cond: :meth:`is_identity` tells a call adapter it needs no null.
     """
 
@@ -109,6 +112,7 @@ class SteeringRule:
         schedule: str | Callable[[float], float] = "constant",
         progress: Callable[[Any], float] | None = None,
         adaptive: float | None = None,
+        guard: float | None = None,
         log_std: bool = False,
     ):
         if formulation not in FORMULATIONS:
@@ -119,9 +123,13 @@ class SteeringRule:
             raise ValueError(f"need 0 <= start <= stop <= 1, got start={start}, stop={stop}")
         if not 0.0 <= rescale <= 1.0:
             raise ValueError(f"rescale must be in [0, 1], got {rescale}")
-        if adaptive is not None and adaptive <= 0:
-            raise ValueError(f"adaptive must be a positive threshold, got {adaptive}")
+        for name, tau in (("adaptive", adaptive), ("guard", guard)):
+            if tau is not None and not tau > 0:
+                raise ValueError(f"{name} must be a positive threshold, got {tau}")
+        if adaptive is not None and guard is not None:
+            raise ValueError(f"adaptive ({adaptive}) and guard ({guard}) weigh steering opposite ways: give one")
         self.formulation, self.rescale, self.log_std, self.adaptive = formulation, rescale, log_std, adaptive
+        self.guard = guard
         self.start, self.stop, self.schedule = start, stop, schedule
         self.progress = progress or mean_progress
         self.identity = 1.0 if formulation == "null" else 0.0
@@ -167,14 +175,22 @@ class SteeringRule:
         gamma = self.gamma_at(p)
         return None if not self.start <= p <= self.stop or self.is_identity(gamma) else gamma
 
+    @property
+    def weighs_samples(self) -> bool:
+        """Whether each sample's steering depends on its own instruction share (adaptive, guard),
+        so that a call needs both branches apart to combine them."""
+        return self.adaptive is not None or self.guard is not None
+
     def combination(self, gamma: Any = None, cond: Any = None, null: Any = None) -> Combination:
-        """The rule of one call with ``gamma`` (default: :attr:`gamma`); in the adaptive mode it
-        needs both branches, to weigh each sample."""
+        """The rule of one call with ``gamma`` (default: :attr:`gamma`); in the adaptive and guard
+        modes it needs both branches, to weigh each sample."""
         weight = None
-        if self.adaptive is not None and cond is not None:
+        if self.weighs_samples and cond is not None:
             ratio = instruction_share([(first_tensor(cond), first_tensor(null))])
-            if ratio is not None:
+            if ratio is not None and self.adaptive is not None:
                 weight = (ratio / self.adaptive).clamp(0.0, 1.0)
+            elif ratio is not None:
+                weight = (1.0 - ratio / self.guard).clamp(0.0, 1.0)
         if weight is None and (gamma is None or gamma is self._gamma):
             return self._combination
         gamma = self._gamma if gamma is None else gamma
@@ -186,7 +202,7 @@ class SteeringRule:
 
     def combine_halves(self, out: Any, b: int, gamma: Any = None) -> Any:
         """The steered output from one output of batch 2B: its first B rows cond, the rest null."""
-        if self.adaptive is not None:
+        if self.weighs_samples:
             cond, null = split(out, b)
             return self.combine(cond, null, gamma)
         return self.combination(gamma).halves(out, b)
@@ -196,7 +212,7 @@ class Combination:
     """``null + gamma * (cond - null)`` with fixed parameters, applied to every leaf of an output.
 
     ``gamma`` is a float or a per-dimension tensor; ``weight`` (B,) in [0, 1], if given, scales
-    each sample's steering toward the identity (the adaptive mode).
+    each sample's steering toward the identity (the adaptive and guard modes).
     """
 
     def __init__(
