@@ -37,9 +37,9 @@ from rss_gym.tasks import suites as all_suites  # noqa: E402
 from rss_gym.wrappers import ResidualSteering  # noqa: E402
 
 
-def _successes(job: tuple[str, str, float | None, float, list]) -> list[bool]:
+def _successes(job: tuple[str, float | None, float, list]) -> list[bool]:
     """One worker's share: the episodes ``specs`` of ``policy_dir`` under one setting."""
-    policy_dir, _, tau, gamma, specs = job
+    policy_dir, tau, gamma, specs = job
     torch.set_num_threads(1)
     policy = load_policy(policy_dir).eval()
     guard = None if tau is None or math.isinf(tau) else tau
@@ -77,7 +77,7 @@ def main() -> None:
     ]
     settings: list[float | None] = [None, *taus]  # None: the unsteered policy
     shares = [specs[i :: args.workers] for i in range(args.workers)]
-    jobs = [(args.policy, str(i), tau, args.gamma, part) for tau in settings for i, part in enumerate(shares)]
+    jobs = [(args.policy, tau, args.gamma, part) for tau in settings for part in shares]
     with mp.get_context("spawn").Pool(args.workers) as pool:
         done = pool.map(_successes, jobs, chunksize=1)
     rows = []

@@ -187,10 +187,9 @@ class SteeringRule:
         weight = None
         if self.weighs_samples and cond is not None:
             ratio = instruction_share([(first_tensor(cond), first_tensor(null))])
-            if ratio is not None and self.adaptive is not None:
-                weight = (ratio / self.adaptive).clamp(0.0, 1.0)
-            elif ratio is not None:
-                weight = (1.0 - ratio / self.guard).clamp(0.0, 1.0)
+            if ratio is not None:
+                raw = ratio / self.adaptive if self.adaptive is not None else 1.0 - ratio / self.guard
+                weight = raw.clamp(0.0, 1.0)
         if weight is None and (gamma is None or gamma is self._gamma):
             return self._combination
         gamma = self._gamma if gamma is None else gamma

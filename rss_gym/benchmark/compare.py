@@ -159,9 +159,16 @@ def against_sections(runs: Sequence[Run], against: Run) -> list[str]:
         "### Table 1, all suites pooled",
         "",
         *methods_table(runs, against=against),
+        *suite_tables(runs, "###", against),
     ]
+    return lines
+
+
+def suite_tables(runs: Sequence[Run], heading: str, against: Run | None = None) -> list[str]:
+    """Table 1 of each suite the runs have, under ``heading``-level titles."""
+    lines = []
     for suite in ordered((r.suite for run in runs for r in run.rows), all_suites()):
-        lines += [f"### Table 1, {suite}", "", *methods_table(runs, suite=suite, against=against)]
+        lines += [f"{heading} Table 1, {suite}", "", *methods_table(runs, suite=suite, against=against)]
     return lines
 
 
@@ -182,8 +189,7 @@ def render_comparison(runs: Sequence[Run], against: Run | None = None) -> str:
     columns = list(dict.fromkeys(c for run in runs for c in perturbation_columns(run.rows, run.meta, "destructive")))
     if "Origin" in columns:
         lines += ["## Origin, all suites pooled", "", *methods_table(runs, column="Origin")]
-    for suite in ordered((r.suite for run in runs for r in run.rows), all_suites()):
-        lines += [f"## Table 1, {suite}", "", *methods_table(runs, suite=suite)]
+    lines += suite_tables(runs, "##")
     if gamma := gamma_table(runs):
         lines += ["## Steering-coefficient ablation", "", "Pooled over the ablation's perturbations.", "", *gamma]
     if share := share_table(runs):
