@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 from pathlib import Path
@@ -23,7 +24,7 @@ from rss_gym.demos import collect_demos
 from rss_gym.demos.lerobot import export_lerobot
 from rss_gym.demos.relabel import collect_relabelled
 from rss_gym.demos.rollout import DemoJob, run_demo, run_many
-from rss_gym.evaluation.policy_source import load_actor
+from rss_gym.evaluation.policy_source import load_actor, recorded_training
 from rss_gym.evaluation.results import EpisodeRow, read_rows
 from rss_gym.expert_success import expert_success, success_table
 from rss_gym.language import PERTURBATIONS, SimilarityFilter, make_teacher
@@ -415,6 +416,13 @@ def benchmark(preset, config_path, name, runs, resume, backend, address, workers
 @click.option("--episodes", default=5, show_default=True, type=COUNT, help="episodes per task and cell")
 @click.option("--flow-steps", default=None, type=COUNT, help="denoising steps for a flow policy")
 @click.option(
+    "--guard",
+    default=None,
+    type=click.FloatRange(min=0, min_open=True, max=math.inf, max_open=True),
+    help="steer by guarded RAS with this tau (ResidualSteering's guard; docs/regimes.md): the steered "
+    "gammas' rows are +guarded RAS (& MCSI)",
+)
+@click.option(
     "--out", required=True, type=click.Path(file_okay=False), help="run directory for results.jsonl and report.md"
 )
 @click.option(
@@ -443,6 +451,7 @@ def eval_(
     gammas,
     episodes,
     flow_steps,
+    guard,
     out,
     rewrites,
     rewrites_model,
@@ -458,6 +467,8 @@ def eval_(
     """Evaluate any policy under perturbations and steering coefficients; write results and a report."""
     if resume and overwrite:
         raise click.UsageError("give --resume or --overwrite, not both")
+    if guard is not None and all(g == 1.0 for g in gammas):
+        raise click.UsageError(f"--guard {guard:g} steers the steered gammas, and --gammas {gammas} has none")
     if ":" not in source or Path(source).is_dir():
         source = str(Path(source.removeprefix("ckpt:")).resolve())
     run = EvalRun(
@@ -470,6 +481,8 @@ def eval_(
         batch,
         flow_steps,
         rewrites=_rewrite_source(rewrites, rewrites_model, rewrites_key_env),
+        guard=guard,
+        training=recorded_training(source),
     )
     summary, report = run_eval(
         run, out, resume=resume, backend=backend, workers=workers, address=address, overwrite=overwrite

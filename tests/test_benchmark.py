@@ -496,3 +496,38 @@ def test_estimate_prints_the_plan_and_runs_nothing(tmp_path):
     assert "plan: 20 demonstrations, 9 policies (230 optimizer steps), 278 episodes" in out
     assert "estimate on this machine, 2 worker(s)" in out
     assert list(tmp_path.iterdir()) == []
+
+
+def test_eval_with_a_guard_runs_guarded_ras_as_its_own_method_of_the_checkpoints_training(tiny_run, tmp_path):
+    """``rss-gym eval --guard`` (issue 20, item 6's fifth row): an MCSI checkpoint's steered rows
+    are "+guarded RAS & MCSI", keyed apart from plain RAS, steered differently from it, and
+    ``rss-gym compare --against`` measures them from the benchmark run's base on the same cells."""
+    from rss_gym.benchmark.compare import Run, render_comparison
+
+    ckpt = str(tiny_run / "policies" / "all" / "mcsi")
+    args = ["--suites", "goal", "--perturbations", "M4", "--gammas", "1.0,1.5", "--episodes", "1", "--workers", "1"]
+    guarded_dir, plain_dir = tmp_path / "guarded", tmp_path / "plain"
+    finish(cli("eval", "--policy", ckpt, *args, "--guard", "0.05", "--out", str(guarded_dir)))
+    guarded, plain = read_rows(guarded_dir / "results.jsonl"), run_eval(ckpt, plain_dir, "M4", "1.0,1.5")
+    assert {r.method for r in guarded} == {"+MCSI", "+guarded RAS & MCSI"}
+    assert {r.method for r in plain} == {"+MCSI", "+RAS & MCSI"}
+    steered = sorted((r for r in guarded if r.gamma == 1.5), key=lambda r: r.task)
+    assert len(steered) == 10 and all(r.guard == 0.05 and "/guard0.05/" in r.key for r in steered)
+    assert all(r.guard is None for r in guarded if r.gamma == 1.0)
+    assert json.loads((guarded_dir / "run.json").read_text())["config"]["guard"] == 0.05
+    # the guard reaches the steering: the actions differ from plain RAS's on every episode, while the
+    # unsteered episodes are the same episodes to the bit
+    ras = {r.task: r.actions_digest for r in plain if r.gamma == 1.5}
+    assert all(r.actions_digest != ras[r.task] for r in steered)
+    unsteered = lambda rows: sorted((r.task, r.actions_digest) for r in rows if r.gamma == 1.0)  # noqa: E731
+    assert unsteered(guarded) == unsteered(plain)
+    # the benchmark's MCSI rows are this checkpoint's: compare measures the guarded rows from its base
+    text = render_comparison([Run(guarded_dir)], against=Run(tiny_run))
+    pooled = text.split("### Table 1, all suites pooled")[1].split("###")[0]
+    header, _, row = pooled.strip().splitlines()
+    assert header.endswith("| +guarded RAS & MCSI |") and "(+0.0 [" in row.split(" | ")[-1]  # both fail everywhere
+    assert "+guarded RAS" not in render_comparison([Run(tiny_run)])  # no column where no run has it
+    # a resume with another guard is refused, naming it
+    p = cli("eval", "--policy", ckpt, *args, "--guard", "0.1", "--resume", "--out", str(guarded_dir))
+    out = p.communicate(timeout=120)[0].decode()
+    assert p.returncode != 0 and "config.guard" in out

@@ -47,6 +47,8 @@ CASES = [
     (["collect", "--suites", "goal,nope", "--out", "{tmp}/d.hdf5"], "unknown suite 'nope'"),
     (["collect", "--out", "{tmp}/d.hdf5"], "give --suites or --env"),
     (["eval", "--policy", "x:y", "--resume", "--overwrite", "--out", "{tmp}/e"], "--resume or --overwrite, not both"),
+    (["eval", "--policy", "x:y", "--guard", "0", "--out", "{tmp}/e"], "0.0 is not in the range 0<x<inf"),
+    (["eval", "--policy", "x:y", "--guard", "0.2", "--gammas", "1", "--out", "{tmp}/e"], "--gammas [1.0] has none"),
 ]
 
 

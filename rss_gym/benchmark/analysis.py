@@ -12,10 +12,10 @@ from collections.abc import Callable, Hashable, Iterable, Sequence
 from dataclasses import dataclass
 
 from rss_gym.benchmark.stats import newcombe_diff, wilson
-from rss_gym.evaluation.labels import METHODS
+from rss_gym.evaluation.labels import GUARDED_METHODS, METHODS
 from rss_gym.evaluation.results import EpisodeRow
 
-STEERED = frozenset({"+RAS", "+RAS & MCSI"})
+STEERED = frozenset({"+RAS", "+RAS & MCSI", *GUARDED_METHODS})
 TRAINING_TITLES = {"base": "base + RAS", "mcsi": "MCSI + RAS"}
 HELPED, HURT, UNCLEAR = "helped", "hurt", "no clear difference at this sample size"
 

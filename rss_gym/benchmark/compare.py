@@ -28,7 +28,7 @@ from rss_gym.benchmark.analysis import (
     tally,
 )
 from rss_gym.benchmark.regimes import run_regime
-from rss_gym.evaluation.labels import METHODS
+from rss_gym.evaluation.labels import GUARDED_METHODS, METHODS
 from rss_gym.evaluation.results import EpisodeRow, read_rows
 from rss_gym.tasks import suites as all_suites
 
@@ -77,10 +77,13 @@ def methods_table(
     runs: Sequence[Run], suite: str | None = None, column: str | None = None, against: Run | None = None
 ) -> list[str]:
     """Runs x methods on Table 1's episodes (of ``suite`` and ``column`` if given); each change is
-    from the run's own base, or from ``against``'s base (then on the cells the two runs share)."""
+    from the run's own base, or from ``against``'s base (then on the cells the two runs share).
+    The paper's four methods are columns always; guarded RAS's where a run has them."""
+    present = {r.method for run in runs for r in run.rows}
+    methods = [*METHODS, *(m for m in GUARDED_METHODS if m in present)]
     lines = [
-        "| run | regime | episodes per method | " + " | ".join(METHODS) + " |",
-        "|---|---|---:|" + "---:|" * len(METHODS),
+        "| run | regime | episodes per method | " + " | ".join(methods) + " |",
+        "|---|---|---:|" + "---:|" * len(methods),
     ]
     reference = None if against is None else _table1(against, suite, column).get("base")
     for run in runs:
@@ -88,7 +91,7 @@ def methods_table(
         base = by_method.get("base") if against is None else reference
         counts = sorted({len(v) for v in by_method.values()})
         n = "-" if not counts else f"{counts[0]:,}" if len(counts) == 1 else f"{counts[0]:,}-{counts[-1]:,}"
-        cells = [_cell(by_method.get(m, []), None if m == "base" and against is None else base) for m in METHODS]
+        cells = [_cell(by_method.get(m, []), None if m == "base" and against is None else base) for m in methods]
         lines.append(f"| {run.name} | {run.regime} | {n} | " + " | ".join(cells) + " |")
     return lines + [""]
 

@@ -26,7 +26,9 @@ class EvalRun:
     ``suites``, ``episodes_per_task`` fixed initial states per cell of ``labels`` x ``gammas``.
 
     ``rewrites`` = (name, definition) of a rewrite source (see ``rewrite_sources``): R0-R4 and
-    Multi then come from it rather than from the grammar.
+    Multi then come from it rather than from the grammar. ``guard``: the steered gammas run guarded
+    RAS with that tau (``ResidualSteering(guard=...)``). ``training``: what the policy's rows name
+    as its training (``labels.TRAININGS``), so an MCSI checkpoint's rows are +MCSI and +RAS & MCSI.
     """
 
     source: str
@@ -39,6 +41,8 @@ class EvalRun:
     flow_steps: int | None = None
     name: str = "policy"
     rewrites: tuple[str, dict | None] | None = None
+    guard: float | None = None
+    training: str = "base"
     extra: dict[str, Any] = field(default_factory=dict)  # recorded in run.json's config (e.g. the CLI's text)
 
     def units(self) -> list[Unit]:
@@ -73,6 +77,7 @@ class EvalRun:
                         self.seed,
                         None,
                         self.flow_steps,
+                        self.guard if g != 1.0 else None,
                     )
                     eps += cell
                     experiments.update({ep.key: tuple(ex) for ep in cell})
@@ -83,11 +88,12 @@ class EvalRun:
                     self.batch,
                     source=self.source,
                     policy=self.name,
-                    training="base",
+                    training=self.training,
                     head="",
                     adapt_steps=None,
                     gamma=float(g),
                     flow_steps=self.flow_steps,
+                    guard=self.guard if g != 1.0 else None,
                 )
         tables = rewrite_tables(defined, [e for u in units for e in u.episodes])
         return [with_tables(u, tables) for u in units]
@@ -124,6 +130,9 @@ class EvalRun:
                 "episodes": self.episodes_per_task,
                 "batch": self.batch,
                 "flow_steps": self.flow_steps,
+                # only when set, so that a run from before these existed still resumes
+                **({"guard": self.guard} if self.guard is not None else {}),
+                **({"training": self.training} if self.training != "base" else {}),
                 "rewrites": None if self.rewrites is None else {self.rewrites[0]: self.rewrites[1]},
                 **self.extra,
             },

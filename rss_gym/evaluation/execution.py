@@ -43,7 +43,7 @@ def run_unit(unit: Unit, act: ActFn | None = None, pool: EnvPool | None = None) 
         if unit.source not in _worker["actors"]:
             _worker["actors"][unit.source] = load_actor(unit.source)
         actor = _worker["actors"][unit.source]
-        act = actor.lockstep_fn(unit.gamma, unit.flow_steps)
+        act = actor.lockstep_fn(unit.gamma, unit.flow_steps, unit.guard)
         if actor.observation not in _worker["pools"]:  # (obs_mode, image_size)
             _worker["pools"][actor.observation] = EnvPool(*actor.observation)
         pool = _worker["pools"][actor.observation]
@@ -90,6 +90,7 @@ def episode_row(unit: Unit, ep: PolicyEpisode, r: EpisodeResult) -> EpisodeRow:
         unit=unit.id,
         actions_digest=r.actions_digest,
         measures=r.measures,
+        guard=unit.guard,
     )
 
 

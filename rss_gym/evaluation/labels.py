@@ -31,16 +31,23 @@ REWRITE_VARIANTS = {**{label: label.lower() for label in OBFUSCATED_LABELS}, "Mu
 
 TRAININGS = ("base", "mcsi")  # behaviour cloning alone, or with MCSI
 METHODS = ("base", "+RAS", "+MCSI", "+RAS & MCSI")
+# RAS with a guard (``ResidualSteering(guard=tau)``, docs/regimes.md): not one of the paper's four,
+# so the tables show these only where a run has them.
+GUARDED_METHODS = ("+guarded RAS", "+guarded RAS & MCSI")
 
 
-def method_label(training: str, gamma: float) -> str:
-    """The method a policy of ``training`` (one of :data:`TRAININGS`) at ``gamma`` stands for."""
+def method_label(training: str, gamma: float, guard: float | None = None) -> str:
+    """The method a policy of ``training`` (one of :data:`TRAININGS`) at ``gamma`` stands for;
+    ``guard``: steered by guarded RAS with that tau."""
     if training not in TRAININGS:
         raise ValueError(f"unknown training {training!r}; valid trainings: {list(TRAININGS)}")
     steered = gamma != 1.0
+    if guard is not None and not steered:
+        raise ValueError(f"guard={guard:g} needs a steered gamma (not 1.0)")
+    ras = "+guarded RAS" if guard is not None else "+RAS"
     if training == "mcsi":
-        return "+RAS & MCSI" if steered else "+MCSI"
-    return "+RAS" if steered else "base"
+        return f"{ras} & MCSI" if steered else "+MCSI"
+    return ras if steered else "base"
 
 
 def perturbation_spec(label: str) -> str:

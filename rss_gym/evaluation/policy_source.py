@@ -66,6 +66,17 @@ def load_actor(source: str) -> Actor:
     return Actor(obj)
 
 
+def recorded_training(source: str) -> str:
+    """The training (``labels.TRAININGS``) a checkpoint records: ``"mcsi"`` when it was trained
+    with MCSI (``train.mcsi_k`` > 0 in its ``config.json``), else ``"base"``; ``"base"`` for
+    sources that record none (stable-baselines3 files, ``module:function``)."""
+    path = Path(source.removeprefix("ckpt:")) / "config.json"
+    if source.startswith("sb3:") or not path.is_file():
+        return "base"
+    train = json.loads(path.read_text()).get("train") or {}
+    return "mcsi" if (train.get("mcsi_k") or 0) > 0 else "base"
+
+
 def _import_from_current_folder() -> None:
     """Let ``module:function`` name a module of the current folder, as ``python -m`` does (a
     console script such as ``rss-gym`` puts only its own folder on ``sys.path``)."""
@@ -100,26 +111,27 @@ class Actor:
         size = getattr(getattr(self.policy, "config", None), "image_size", None)
         return mode or "state", tuple(size) if size else 128
 
-    def act_fn(self, gamma: float = 1.0, flow_steps: int | None = None) -> ActFn:
-        """Batched observations -> the (N, action_dim) actions to execute now (steered at ``gamma``)."""
-        return self._fn(gamma, flow_steps, lockstep=False)
+    def act_fn(self, gamma: float = 1.0, flow_steps: int | None = None, guard: float | None = None) -> ActFn:
+        """Batched observations -> the (N, action_dim) actions to execute now (steered at ``gamma``,
+        by guarded RAS with ``guard`` = tau if given)."""
+        return self._fn(gamma, flow_steps, guard, lockstep=False)
 
-    def lockstep_fn(self, gamma: float = 1.0, flow_steps: int | None = None) -> ActFn:
+    def lockstep_fn(self, gamma: float = 1.0, flow_steps: int | None = None, guard: float | None = None) -> ActFn:
         """What the lockstep runner takes: batched observations -> (actions, measures). The actions
         are an rss-gym policy's chunks of ``config.execute`` actions (any other policy's single
         actions); the measures say per episode of the batch whether its instruction reads as the
         policy's null (``null_input``) and, when steered, the instruction's share of the output
         (``instruction_share``, see ``ResidualSteering.share``)."""
-        return self._fn(gamma, flow_steps, lockstep=True)
+        return self._fn(gamma, flow_steps, guard, lockstep=True)
 
-    def _fn(self, gamma: float, flow_steps: int | None, lockstep: bool) -> ActFn:
+    def _fn(self, gamma: float, flow_steps: int | None, guard: float | None, lockstep: bool) -> ActFn:
         p = self.policy
         call: dict[str, Any] = {}
         if flow_steps is not None:  # passed with each call: the policy itself is left as it is
             if not callable(getattr(p, "sample", None)):
                 raise ValueError(f"flow_steps={flow_steps} needs a flow policy (with sample()); got {type(p).__name__}")
             call["steps"] = int(flow_steps)
-        model = ResidualSteering(p, gamma=gamma) if gamma != 1.0 else p
+        model = ResidualSteering(p, gamma=gamma, guard=guard) if gamma != 1.0 else p
 
         def answer(batch: dict[str, Any], actions: np.ndarray) -> Any:
             if not lockstep:
@@ -178,11 +190,12 @@ class SB3Actor(Actor):
         self.policy = self.model
         self._null_reads = {}
 
-    def act_fn(self, gamma: float = 1.0, flow_steps: int | None = None) -> ActFn:
+    def act_fn(self, gamma: float = 1.0, flow_steps: int | None = None, guard: float | None = None) -> ActFn:
         if flow_steps is not None:
             raise ValueError("flow_steps applies to flow policies, not to stable-baselines3 models")
         # the steering leaves the model as it is: a worker's cached model stays unsteered
-        model = ResidualSteering(self.model, gamma, null=self.encoder("")) if gamma != 1.0 else self.model
+        steered = gamma != 1.0
+        model = ResidualSteering(self.model, gamma, null=self.encoder(""), guard=guard) if steered else self.model
 
         def act(batch: dict[str, Any]) -> np.ndarray:
             obs = {k: np.asarray(batch[k]) for k in self.keys}
@@ -191,8 +204,8 @@ class SB3Actor(Actor):
 
         return act
 
-    def lockstep_fn(self, gamma: float = 1.0, flow_steps: int | None = None) -> ActFn:
-        act = self.act_fn(gamma, flow_steps)
+    def lockstep_fn(self, gamma: float = 1.0, flow_steps: int | None = None, guard: float | None = None) -> ActFn:
+        act = self.act_fn(gamma, flow_steps, guard)
         return lambda batch: (act(batch), {"null_input": [float(self.reads_as_null(t)) for t in batch["instruction"]]})
 
     def reads_as_null(self, instruction: str) -> bool:

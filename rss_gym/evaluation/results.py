@@ -17,7 +17,7 @@ from typing import Any
 
 # Old files name the unsteered training kind "plain"; it is "base" now.
 _OLD_TRAININGS = {"plain": "base"}
-OPTIONAL_KEYS = ("actions_digest", "measures")  # keys added after files were written that lack them
+OPTIONAL_KEYS = ("actions_digest", "measures", "guard")  # keys added after files were written that lack them
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,7 @@ class EpisodeRow:
     # methods: ||cond - null|| / ||cond|| of the policy's output, see ResidualSteering.share) and
     # "null_input" (the share of calls whose instruction reached the policy as its null does)
     measures: dict[str, float] = field(default_factory=dict)
+    guard: float | None = None  # guarded RAS's tau (``ResidualSteering(guard=...)``); None: plain RAS
 
     def to_json(self) -> str:
         return json.dumps(dataclasses.asdict(self), sort_keys=True)

@@ -30,11 +30,13 @@ class PolicyEpisode:
     policy: str
     gamma: float
     flow_steps: int | None = None
+    guard: float | None = None  # guarded RAS's tau (ResidualSteering's guard); None: plain RAS
 
     @property
     def key(self) -> str:
         e = self.episode
         fs = f"/steps{self.flow_steps}" if self.flow_steps else ""
+        fs += f"/guard{self.guard:g}" if self.guard is not None else ""
         return f"{e.suite}/{self.policy}/gamma{self.gamma:g}{fs}/{e.perturbation}/task{e.task}/init{e.init_state}"
 
 
@@ -53,10 +55,11 @@ class Unit:
     episodes: tuple[PolicyEpisode, ...]
     experiments: dict[str, tuple[str, ...]] = field(default_factory=dict)  # episode key -> experiments
     rewrites: dict[str, dict] = field(default_factory=dict)  # rewrite tables its episodes draw on, by source
+    guard: float | None = None  # guarded RAS's tau; None: plain RAS
 
     @property
     def method(self) -> str:
-        return method_label(self.training, self.gamma)
+        return method_label(self.training, self.gamma, self.guard)
 
 
 def cell_episodes(
@@ -69,13 +72,14 @@ def cell_episodes(
     seed: int,
     tasks: list[int] | None = None,
     flow_steps: int | None = None,
+    guard: float | None = None,
 ) -> list[PolicyEpisode]:
     """The episodes of one table cell, in order: initial states 0..episodes_per_task-1 of every task
     of ``suite`` (or of ``tasks``) under the perturbation ``spec``, run by ``policy`` at ``gamma``."""
     s = get_suite(suite)
     task_ids = [t.index for t in get_tasks(s.name)] if tasks is None else tasks
     return [
-        PolicyEpisode(episode(s.name, t, k, spec, seed), label, policy, gamma, flow_steps)
+        PolicyEpisode(episode(s.name, t, k, spec, seed), label, policy, gamma, flow_steps, guard)
         for t in task_ids
         for k in range(episodes_per_task)
     ]
