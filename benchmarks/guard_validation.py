@@ -37,10 +37,12 @@ from rss_gym.tasks import suites as all_suites  # noqa: E402
 from rss_gym.wrappers import ResidualSteering  # noqa: E402
 
 
-def _successes(job: tuple[str, float | None, float, list]) -> list[bool]:
-    """One worker's share: the episodes ``specs`` of ``policy_dir`` under one setting."""
-    policy_dir, tau, gamma, specs = job
+def _successes(job: tuple[str, float | None, float, list, int]) -> list[bool]:
+    """One worker's share: the episodes ``specs`` of ``policy_dir`` under one setting, with torch
+    seeded by the job (a flow policy's noise), so a job gives the same episodes in any worker."""
+    policy_dir, tau, gamma, specs, seed = job
     torch.set_num_threads(1)
+    torch.manual_seed(seed)
     policy = load_policy(policy_dir).eval()
     guard = None if tau is None or math.isinf(tau) else tau
     model = None if tau is None else ResidualSteering(policy, gamma=gamma, guard=guard)
@@ -77,7 +79,10 @@ def main() -> None:
     ]
     settings: list[float | None] = [None, *taus]  # None: the unsteered policy
     shares = [specs[i :: args.workers] for i in range(args.workers)]
-    jobs = [(args.policy, tau, args.gamma, part) for tau in settings for part in shares]
+    # torch is seeded per share (a flow policy's noise), the same for every setting
+    jobs = [
+        (args.policy, tau, args.gamma, part, args.seed * 1000 + i) for tau in settings for i, part in enumerate(shares)
+    ]
     with mp.get_context("spawn").Pool(args.workers) as pool:
         done = pool.map(_successes, jobs, chunksize=1)
     rows = []

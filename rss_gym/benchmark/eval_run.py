@@ -58,6 +58,7 @@ class EvalRun:
         for s_name in self.suites:
             s = get_suite(s_name)
             for g in self.gammas:
+                guard = self.guard if g != 1.0 else None  # the unsteered cells have no steering to guard
                 eps, experiments = [], {}
                 for label in self.labels:
                     obfuscated = label in OBFUSCATED_LABELS
@@ -77,7 +78,7 @@ class EvalRun:
                         self.seed,
                         None,
                         self.flow_steps,
-                        self.guard if g != 1.0 else None,
+                        guard,
                     )
                     eps += cell
                     experiments.update({ep.key: tuple(ex) for ep in cell})
@@ -93,7 +94,7 @@ class EvalRun:
                     adapt_steps=None,
                     gamma=float(g),
                     flow_steps=self.flow_steps,
-                    guard=self.guard if g != 1.0 else None,
+                    guard=guard,
                 )
         tables = rewrite_tables(defined, [e for u in units for e in u.episodes])
         return [with_tables(u, tables) for u in units]
