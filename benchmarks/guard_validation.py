@@ -9,7 +9,8 @@ For each tau (``inf``: plain RAS) and for the unsteered policy, the policy runs 
 columns on every task of the four suites from the fixed initial states ``--first-init-state``
 on (``--episodes`` per task and column; no demonstration, DAgger rollout or benchmark episode
 starts there) in the run seeded ``--seed``, steered by ``ResidualSteering(policy, gamma,
-guard=tau)``. Prints pooled success per setting with its 95% interval and the chosen tau: the
+guard=tau)`` as ``rss-gym eval --guard`` steers it. ``--policy`` is any policy source ``rss-gym
+eval`` takes (a checkpoint directory, ``sb3:FILE.zip``, ``module:function``). Prints pooled success per setting with its 95% interval and the chosen tau: the
 highest pooled success; within 1 point of it, the largest tau. Writes only ``--out`` (refused if
 it exists).
 """
@@ -30,24 +31,24 @@ import torch  # noqa: E402
 
 from rss_gym.benchmark.stats import wilson  # noqa: E402
 from rss_gym.evaluation.labels import DESTRUCTIVE_LABELS, perturbation_spec  # noqa: E402
+from rss_gym.evaluation.policy_source import load_actor  # noqa: E402
 from rss_gym.evaluation.rollouts import episode, run_episodes  # noqa: E402
-from rss_gym.policies import load_policy  # noqa: E402
 from rss_gym.tasks import suite as get_suite  # noqa: E402
 from rss_gym.tasks import suites as all_suites  # noqa: E402
-from rss_gym.wrappers import ResidualSteering  # noqa: E402
 
 
 def _successes(job: tuple[str, float | None, float, list, int]) -> list[bool]:
-    """One worker's share: the episodes ``specs`` of ``policy_dir`` under one setting, with torch
-    seeded by the job (a flow policy's noise), so a job gives the same episodes in any worker."""
-    policy_dir, tau, gamma, specs, seed = job
+    """One worker's share: the episodes ``specs`` of the policy ``source`` (any source
+    ``rss-gym eval --policy`` takes) under one setting, acting as the benchmark's units do
+    (``Actor.lockstep_fn``), with torch seeded by the job (a flow policy's noise), so a job gives
+    the same episodes in any worker."""
+    source, tau, gamma, specs, seed = job
     torch.set_num_threads(1)
     torch.manual_seed(seed)
-    policy = load_policy(policy_dir).eval()
     guard = None if tau is None or math.isinf(tau) else tau
-    model = None if tau is None else ResidualSteering(policy, gamma=gamma, guard=guard)
+    act = load_actor(source).lockstep_fn(1.0 if tau is None else gamma, None, guard)
     with torch.no_grad():
-        results = run_episodes(lambda b: policy.act(b, model=model, chunk=True), specs, num_envs=25)
+        results = run_episodes(act, specs, num_envs=25)
     return [r.success for r in results]
 
 

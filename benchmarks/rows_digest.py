@@ -4,7 +4,9 @@
 
 Prints, per file, the number of rows and a SHA-256 over them: rows sorted by key, each as sorted
 JSON, with ``wall_time`` and ``measures`` (measurements, not results; files from before the
-steering diagnostics have no measures) left out. Rows are read as ``read_rows``
+steering diagnostics have no measures) left out, and so is a key added to the rows later
+(``OPTIONAL_KEYS``, e.g. ``guard``) where it holds its default: a run written before the key
+existed digests like the same run written after. Rows are read as ``read_rows``
 reads them, so a file from before the unsteered training was named ``base`` (``plain``) digests
 like a new one.
 """
@@ -16,14 +18,21 @@ import dataclasses
 import hashlib
 import json
 
-from rss_gym.evaluation.results import read_rows
+from rss_gym.evaluation.results import OPTIONAL_KEYS, EpisodeRow, read_rows
+
+# the later keys' defaults (None for ``guard``), which a row written before the key existed reads as
+DEFAULTS = {f.name: f.default for f in dataclasses.fields(EpisodeRow) if f.name in OPTIONAL_KEYS}
 
 
 def digest(path: str) -> tuple[int, str]:
     rows = sorted(read_rows(path), key=lambda r: r.key)
     h = hashlib.sha256()
     for row in rows:
-        fields = {k: v for k, v in dataclasses.asdict(row).items() if k not in ("wall_time", "measures")}
+        fields = {
+            k: v
+            for k, v in dataclasses.asdict(row).items()
+            if k not in ("wall_time", "measures") and not (k in DEFAULTS and v == DEFAULTS[k])
+        }
         h.update((json.dumps(fields, sort_keys=True) + "\n").encode())
     return len(rows), h.hexdigest()
 

@@ -16,6 +16,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import gymnasium as gym  # noqa: E402
 from stable_baselines3 import PPO, SAC  # noqa: E402
 from stable_baselines3.common.env_util import make_vec_env  # noqa: E402
+from stable_baselines3.common.logger import configure  # noqa: E402
 
 import rss_gym  # noqa: E402, F401
 from rss_gym.wrappers import ResidualSteering  # noqa: E402
@@ -66,6 +67,10 @@ def model_path(args: Args) -> str:
     return os.path.join(args.out, f"{args.algo}_fetch_reach_lang.zip")
 
 
+def log_path(args: Args) -> str:
+    return os.path.join(args.out, f"{args.algo}_logs")
+
+
 def main(args: Args) -> dict:
     if os.path.exists(model_path(args)) and not args.overwrite:  # refused before any training
         raise SystemExit(f"{model_path(args)} exists; pass --overwrite true to replace it, or choose another --out")
@@ -79,8 +84,10 @@ def main(args: Args) -> dict:
     if args.algo == "ppo":
         kwargs.update(n_steps=args.n_steps, batch_size=min(64, args.n_steps * args.n_envs))
     model = algo("MultiInputPolicy", venv, verbose=0, **kwargs)
+    # stable-baselines3's training log (progress.csv) in --out: its default makes a folder per run
+    # in the system's temp directory and leaves it there
+    model.set_logger(configure(log_path(args), ["csv"]))
     model.learn(args.timesteps, progress_bar=False)
-    os.makedirs(args.out, exist_ok=True)
     model.save(model_path(args))
     result = {"plain": success_rate(model, args)}
     steered = ResidualSteering(model, gamma=args.gamma)  # steers predict(); the model itself stays plain

@@ -142,6 +142,7 @@ def test_the_sb3_example_trains_on_the_reward_type_it_is_given(reward_type):
 def test_the_sb3_example_trains_saves_and_evaluates_plain_and_steered(tmp_path):
     import importlib.util
     import sys
+    import tempfile
     from pathlib import Path
 
     from stable_baselines3 import PPO
@@ -152,7 +153,11 @@ def test_the_sb3_example_trains_saves_and_evaluates_plain_and_steered(tmp_path):
     sys.modules[spec.name] = example
     spec.loader.exec_module(example)
     args = example.Args(timesteps=64, n_envs=1, n_steps=64, eval_episodes=1, out=str(tmp_path))
+    temp = set(Path(tempfile.gettempdir()).glob("SB3-*"))
     summary = example.main(args)
+    # its training log is in --out, and nothing is left in the temp directory (SB3's default logger)
+    assert (Path(example.log_path(args)) / "progress.csv").stat().st_size > 0
+    assert set(Path(tempfile.gettempdir()).glob("SB3-*")) == temp
     model = PPO.load(example.model_path(args), device="cpu")
     assert model.num_timesteps >= 64  # it learned: PPO's first rollout (n_steps) and update ran
     fresh = PPO("MultiInputPolicy", example.make_env(args), seed=0, device="cpu",
