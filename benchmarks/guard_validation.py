@@ -10,8 +10,9 @@ columns on every task of the four suites from the fixed initial states ``--first
 on (``--episodes`` per task and column; no demonstration, DAgger rollout or benchmark episode
 starts there) in the run seeded ``--seed``, steered by ``ResidualSteering(policy, gamma,
 guard=tau)`` as ``rss-gym eval --guard`` steers it. ``--policy`` is any policy source ``rss-gym
-eval`` takes (a checkpoint directory, ``sb3:FILE.zip``, ``module:function``). Prints pooled success per setting with its 95% interval and the chosen tau: the
-highest pooled success; within 1 point of it, the largest tau. Writes only ``--out`` (refused if
+eval`` takes (a checkpoint directory, ``sb3:FILE.zip``, ``module:function``). Prints pooled
+success per setting with its 95% interval and the chosen tau: the highest pooled success; within
+1 point of it, the largest tau. Writes only ``--out`` (refused if
 it exists).
 """
 
@@ -46,10 +47,8 @@ def _successes(job: tuple[str, float | None, float, list, int]) -> list[bool]:
     torch.set_num_threads(1)
     torch.manual_seed(seed)
     guard = None if tau is None or math.isinf(tau) else tau
-    act = load_actor(source).lockstep_fn(1.0 if tau is None else gamma, None, guard)
-    with torch.no_grad():
-        results = run_episodes(act, specs, num_envs=25)
-    return [r.success for r in results]
+    act = load_actor(source).lockstep_fn(1.0 if tau is None else gamma, None, guard)  # acts without gradients
+    return [r.success for r in run_episodes(act, specs, num_envs=25)]
 
 
 def main() -> None:

@@ -16,14 +16,17 @@ ROW = {
 }  # fmt: skip
 
 
+_SPEC = importlib.util.spec_from_file_location(
+    "rows_digest", Path(__file__).parents[1] / "benchmarks" / "rows_digest.py"
+)
+rows_digest = importlib.util.module_from_spec(_SPEC)
+_SPEC.loader.exec_module(rows_digest)
+
+
 def _digest(tmp_path: Path, name: str, *rows: dict) -> str:
-    path = Path(__file__).parents[1] / "benchmarks" / "rows_digest.py"
-    spec = importlib.util.spec_from_file_location("rows_digest", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
     file = tmp_path / f"{name}.jsonl"
     file.write_text("".join(json.dumps(r) + "\n" for r in rows))
-    return module.digest(str(file))[1]
+    return rows_digest.digest(str(file))[1]
 
 
 def test_a_key_added_to_the_rows_later_leaves_the_digest_of_a_run_as_it_was(tmp_path):
