@@ -79,3 +79,31 @@ def test_a_hand_coming_down_a_little_off_the_destination_is_told_to_go_on_down(t
     env.close()
     assert info["is_success"]
     assert len(lowering) >= 3 and max(lowering) <= 0.0, lowering  # down all the way, never back up
+
+
+@pytest.mark.parametrize("task", [5, 6, 8])  # push then put, push then press, push then push
+def test_a_push_goes_on_well_into_the_zone_before_the_next_step(task):
+    """The zone counts an object within 5 cm of its centre; an expert that moved on as soon as the
+    object crossed that edge left its demonstrations' pushes ending on the boundary, and a policy
+    imitating them stopped there, in or out (the quick run's Long pushes). The expert pushes on to
+    within PUSH_SETTLED of the centre before it starts the next step."""
+    import gymnasium as gym
+    import numpy as np
+
+    from rss_gym.envs.tabletop.expert import PUSH_SETTLED
+
+    env = gym.make(rss_gym.suite("long").env_id)
+    for k in range(3):
+        obs, info = env.reset(options={"task": task, "init_state": k})
+        e = env.unwrapped
+        pushed = e.bound_steps()[0][1]
+        guide = rss_gym.expert(env)
+        for _ in range(rss_gym.suite("long").max_episode_steps):
+            obs, _, terminated, truncated, info = env.step(guide.act(obs))
+            if terminated or truncated:
+                break
+        assert info["is_success"], (task, k)
+        # the next step leaves the pushed object where the push left it
+        off = np.linalg.norm(e.pos(pushed.object)[:2] - e.zone_xy(pushed.destination))
+        assert off < PUSH_SETTLED + 0.005, (task, k, off)
+    env.close()

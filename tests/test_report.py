@@ -164,6 +164,26 @@ def test_an_average_over_fewer_columns_is_not_compared():
     assert "† Average over only the columns" in table
 
 
+def test_origin_per_task_names_the_task_a_suite_rate_hides():
+    # goal: task 0 at 5/5 and task 1 (a push) at 1/5 under base: the suite's 60% hides a task at 20%.
+    # Blank episodes and +RAS at another gamma are not Origin at the main gamma: they stay out.
+    rows = episodes(5, 5, suite="goal") + episodes(
+        1, 5, suite="goal", task=1, task_id="goal_01", instruction_original="push the red | cube left"
+    )
+    rows += episodes(3, 5, method="+MCSI", suite="goal") + episodes(
+        5, 5, method="+MCSI", suite="goal", task=1, task_id="goal_01"
+    )
+    rows += episodes(0, 5, suite="goal", perturbation="Blank")
+    rows += episodes(0, 5, method="+RAS", suite="goal", gamma=3.0)
+    table = section(render_report(rows, META), "## Origin per task")
+    assert "| goal | goal_00 | put the red cube on the plate | 5/5 | 3/5 |" in table
+    assert "| goal | goal_01 | push the red \\| cube left | 1/5 | 5/5 |" in table
+    assert "- base: lowest task `goal_01` 1/5 (20%); 1 of 2 tasks under 70%: `goal_01` 1/5" in table
+    assert "- +MCSI: lowest task `goal_00` 3/5 (60%); 1 of 2 tasks under 70%: `goal_00` 3/5" in table
+    assert "+RAS" not in table
+    assert "## Origin per task" not in render_report(episodes(3, 5, perturbation="Blank"), META)
+
+
 def test_error_rows_are_failures_and_reported():
     rows = episodes(5, 5) + episodes(5, 5, perturbation="Blank")
     messages = ("CUDA out of memory", "env crashed\ntraceback...")

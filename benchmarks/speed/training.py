@@ -127,7 +127,7 @@ def main() -> None:
     parser.add_argument("--text-encoders", default="minilm,hashing")
     parser.add_argument("--mcsi-k", type=int, default=4)
     parser.add_argument("--mcsi-draws", type=int, default=1)
-    parser.add_argument("--demos", default="runs/demos/goal_20demos_noise0.1_seed0.hdf5")
+    parser.add_argument("--demos", default="runs/demos/goal_20demos_noise0.1_seed0_expert2.hdf5")
     parser.add_argument("--precisions", default="auto", help="TrainConfig.precision values, e.g. fp32,bf16")
     parser.add_argument("--pointer", action="store_true", help="the policy with the pointer (as the benchmark's)")
     args = parser.parse_args()

@@ -34,6 +34,7 @@ from rss_gym.benchmark.run_files import atomic_json, atomic_text, versions
 from rss_gym.benchmark.videos import side_by_side
 from rss_gym.demos import collect_demos
 from rss_gym.demos.dataset import DemoDataset
+from rss_gym.envs.scripted_expert import EXPERT_REVISION
 from rss_gym.evaluation.execution import execute
 from rss_gym.evaluation.labels import PERTURBATION_LABELS, perturbation_spec
 from rss_gym.evaluation.policy_source import load_actor
@@ -88,7 +89,7 @@ def demos_for(suite: str, config: BenchmarkConfig, run_dir: Path, workers: int |
     d = config.demos
     n, noise, seed = d.episodes_per_task, d.noise, config.seed
     folder = Path(d.cache) if d.cache else run_dir / "demos"
-    path = folder / f"{suite}_{n}demos_noise{noise:g}_seed{seed}.hdf5"
+    path = folder / f"{suite}_{n}demos_noise{noise:g}_seed{seed}_expert{EXPERT_REVISION}.hdf5"
     if not path.exists():
         folder.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(".partial.hdf5")

@@ -283,6 +283,56 @@ def _share_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
     return lines
 
 
+LOW_TASK = 0.7  # a task under this Origin success rate is named under the per-task table
+
+
+def _task_label(row: EpisodeRow) -> str:
+    return row.task_id or f"{row.suite}_{row.task:02d}"
+
+
+def _per_task_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
+    """Table 1's Origin episodes per task and method (successes / episodes), then each method's
+    lowest task and its tasks under ``LOW_TASK``: a suite's rate can hide a task that always fails."""
+    origin = [r for r in method_rows(rows, "destructive", meta) if r.perturbation == "Origin"]
+    if not origin:
+        return []
+    by_method = group_by(origin, lambda r: r.method)
+    methods = ordered(by_method, METHODS)
+    order = {suite: i for i, suite in enumerate(all_suites())}
+    by_task = group_by(origin, lambda r: (order.get(r.suite, len(order)), r.suite, r.task))
+    lines = [
+        "## Origin per task",
+        "",
+        "Table 1's Origin episodes (the instruction unchanged), per task: successes / episodes.",
+        "",
+        "| suite | task | instruction | " + " | ".join(methods) + " |",
+        "|---|---|---|" + "---:|" * len(methods),
+    ]
+    per_method: dict[str, list[tuple[str, Tally]]] = {m: [] for m in methods}
+    for key in sorted(by_task):
+        task_rows = by_task[key]
+        first = task_rows[0]
+        cells = []
+        for method in methods:
+            t = tally(r for r in task_rows if r.method == method)
+            cells.append(f"{t.successes}/{t.n}" if t.n else "–")
+            if t.n:
+                per_method[method].append((_task_label(first), t))
+        instruction = first.instruction_original.replace("|", "\\|")
+        lines.append(f"| {first.suite} | {_task_label(first)} | {instruction} | " + " | ".join(cells) + " |")
+    lines.append("")
+    for method in methods:
+        tasks = per_method[method]
+        lowest = min(t.rate for _, t in tasks)
+        named = [f"`{label}` {t.successes}/{t.n}" for label, t in tasks if t.rate == lowest]
+        low = [f"`{label}` {t.successes}/{t.n}" for label, t in tasks if t.rate < LOW_TASK]
+        lines.append(
+            f"- {method}: lowest task {', '.join(named)} ({100 * lowest:.0f}%); "
+            f"{len(low)} of {len(tasks)} tasks under {100 * LOW_TASK:.0f}%" + (f": {', '.join(low)}" if low else "")
+        )
+    return [*lines, ""]
+
+
 REWRITE_COLUMNS = tuple(REWRITE_VARIANTS)  # R0-R4, Multi
 
 
@@ -646,6 +696,8 @@ def render_report(
     for experiment in MAIN_EXPERIMENTS:
         if _shown(rows, meta, experiment):
             lines += _main_section(rows, meta, experiment)
+    if _shown(rows, meta, "destructive"):
+        lines += _per_task_section(rows, meta)
     lines += _share_section(rows, meta)
     sections = (
         ("teacher", _teacher_section),

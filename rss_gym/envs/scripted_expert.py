@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+# Bumped whenever a scripted expert's actions change (2: a Tabletop push goes on until the object
+# is well inside its zone), so that demonstrations cached by an older expert are not reused.
+EXPERT_REVISION = 2
+
 
 class ScriptedExpert:
     """What every scripted expert shares: DART-style motion noise, reseeded by ``reset(seed)``.

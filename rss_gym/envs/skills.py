@@ -118,6 +118,7 @@ class PushSkill:
     """
 
     STANDOFF = 0.05
+    APPROACH = 0.06  # within this distance (m) of the goal the hand pushes slower
 
     def __init__(self, push_height: float, safe_height: float, done_distance: float = 0.012):
         self.push_height, self.safe_height, self.done_distance = push_height, safe_height, done_distance
@@ -135,7 +136,9 @@ class PushSkill:
         low = grip[2] < safe_z - 0.015
         if on_line and abs(grip[2] - push_z) < 0.008:  # behind the object at push height: push
             target = np.array([*(obj[:2] - u * (self.STANDOFF - 0.025) + u * min(dist, 0.03)), push_z])
-            return move(grip, target, CLOSE, gain=0.7)
+            # slower over the last APPROACH: pushed on at full speed past where a zone begins,
+            # an object slid on (or was flung off the table) once the hand stopped
+            return move(grip, target, CLOSE, gain=0.7 if dist > self.APPROACH else 0.4)
         off = np.linalg.norm((behind - grip)[:2])
         if off < 0.008 or (low and off < 0.02):  # over the spot behind it (or on the way down): go down
             return move(grip, behind, CLOSE)
