@@ -59,7 +59,15 @@ def prepare_run(run_dir: Path, config: BenchmarkConfig, resume: bool) -> dict:
         if old != as_dict:
             diff = sorted(k for k in set(old) | set(as_dict) if old.get(k) != as_dict.get(k))
             raise ValueError(f"{run_dir} was started with another config (differs in {diff}); resume it with that one")
-        return json.loads((run_dir / "run.json").read_text())
+        meta = json.loads((run_dir / "run.json").read_text())
+        started_with = meta.get("expert_revision", 1)  # runs from before the revision was recorded: 1
+        if started_with != EXPERT_REVISION:
+            raise ValueError(
+                f"{run_dir} was started with the scripted experts' revision {started_with}, and this rss-gym's are "
+                f"revision {EXPERT_REVISION}: its demonstrations and policies come from other experts; "
+                "choose another --name to run it again"
+            )
+        return meta
     other = [run_dir / n for n in ("results.jsonl", "run.json", "report.md", "policies") if (run_dir / n).exists()]
     if other:  # e.g. an `rss-gym eval` run: its rows must not be mixed with the benchmark's
         raise FileExistsError(
@@ -76,6 +84,7 @@ def prepare_run(run_dir: Path, config: BenchmarkConfig, resume: bool) -> dict:
         "perturbations": dict(PERTURBATION_LABELS),
         "config": as_dict,
         "versions": versions(),
+        "expert_revision": EXPERT_REVISION,
         "command": sys.argv,
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
