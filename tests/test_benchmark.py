@@ -531,3 +531,22 @@ def test_eval_with_a_guard_runs_guarded_ras_as_its_own_method_of_the_checkpoints
     p = cli("eval", "--policy", ckpt, *args, "--guard", "0.1", "--resume", "--out", str(guarded_dir))
     out = p.communicate(timeout=120)[0].decode()
     assert p.returncode != 0 and "config.guard" in out
+
+
+def test_a_resume_refuses_a_run_started_with_other_experts(tmp_path):
+    """The experts' revision is part of a run's plan: a run started before a change to the scripted
+    experts holds demonstrations and policies of the old ones, and resuming it would mix the two."""
+    from rss_gym.benchmark.pipeline import prepare_run
+    from rss_gym.envs.scripted_expert import EXPERT_REVISION
+
+    config, run = load_config(TINY), tmp_path / "run"
+    meta = prepare_run(run, config, resume=False)
+    assert meta["expert_revision"] == EXPERT_REVISION
+    assert prepare_run(run, config, resume=True) == meta
+    for older in (
+        {**meta, "expert_revision": EXPERT_REVISION - 1},
+        {k: v for k, v in meta.items() if k != "expert_revision"},
+    ):
+        (run / "run.json").write_text(json.dumps(older))
+        with pytest.raises(ValueError, match=f"experts' revision 1, and this rss-gym's are revision {EXPERT_REVISION}"):
+            prepare_run(run, config, resume=True)
