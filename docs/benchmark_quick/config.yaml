@@ -15,6 +15,8 @@ policy:
   hidden: 256
   null_instruction: token
   pointer: true
+  horizon: 8
+  execute: 1
 train:
   steps: 7000
   batch_size: 1024
@@ -94,3 +96,4 @@ videos:
   perturbation: M6
   size: 256
 workers: null
+name: null
