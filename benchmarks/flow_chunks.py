@@ -2,10 +2,11 @@
 
     python benchmarks/flow_chunks.py [--regime flow-learned] [--executes 1,2,5,10]
                                      [--gaussian runs/quick/policies/all/base] [--episodes 5]
-                                     [--out runs/flow_chunks]
+                                     [--steps N] [--out runs/flow_chunks]
 
 Trains the regime's base policy (the quick preset's all-suite recipe with the regime's head and
-null; for the flow head its horizon H and 10 Euler steps) on the quick preset's demonstrations
+null; for the flow head its horizon H and 10 Euler steps; ``--steps`` optimizer steps, by default
+the preset's) on the quick preset's demonstrations
 (the cache ``runs/demos``, or collected there), as ``rss-gym benchmark --config <regime>`` trains it; then evaluates it on
 Origin, ``--episodes`` fixed initial states per task of every suite (the quick run's Origin
 episodes), executing the first k actions of each chunk open loop for each k of ``--executes``,
@@ -59,9 +60,11 @@ def main() -> None:
     parser.add_argument("--executes", default="1,2,5,10")
     parser.add_argument("--gaussian", default="runs/quick/policies/all/base")
     parser.add_argument("--episodes", type=int, default=5)
+    parser.add_argument("--steps", type=int, default=None, help="optimizer steps (default: the preset's)")
     parser.add_argument("--out", default="runs/flow_chunks")
     args = parser.parse_args()
-    config = load_config(regime_config(args.regime))
+    overrides = {"train": {"steps": args.steps}} if args.steps is not None else {}
+    config = load_config(regime_config(args.regime), **overrides)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     policy_dir = out / "policies"
@@ -70,7 +73,8 @@ def main() -> None:
     job = PolicyJob(SHARED, "base", config.policy.head, "base", config.train.steps, demo_suites=shared)
     source = train_policy(job, demos, policy_dir, config, progress=True)
     saved = json.loads((source / "config.json").read_text())
-    if saved["train"]["cond_dropout"] != config.train.cond_dropout or saved["policy"]["head"] != config.policy.head:
+    trained_for = (saved["train"]["cond_dropout"], saved["train"].get("steps"), saved["policy"]["head"])
+    if trained_for != (config.train.cond_dropout, config.train.steps, config.policy.head):
         raise SystemExit(f"{source} was trained for another regime; choose another --out")
     horizon = load_policy(source).config.horizon
     executes = [int(k) for k in args.executes.split(",")]
@@ -83,7 +87,10 @@ def main() -> None:
         futures = [pool.submit(run_variant, *v, args.episodes) for v in variants]
         results = [f.result() for f in futures]
     (out / "results.json").write_text(json.dumps(results, indent=2))
-    print(f"\nOrigin, {args.episodes} episodes per task; {config.policy.head} (H {horizon}) trained as {args.regime}")
+    print(
+        f"\nOrigin, {args.episodes} episodes per task; {config.policy.head} (H {horizon}) trained as {args.regime}, "
+        f"{config.train.steps} steps"
+    )
     print("| policy | k | γ | " + " | ".join(names) + " | pooled | s / episode |")
     print("|---|---:|---:|" + "---:|" * (len(names) + 2))
     head = config.policy.head
