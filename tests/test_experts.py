@@ -88,8 +88,8 @@ def test_a_push_goes_on_well_into_the_zone_before_the_next_step(task):
     imitating them stopped there, in or out (the quick run's Long pushes). The expert pushes on to
     within PUSH_SETTLED of the centre before it starts the next step."""
     import gymnasium as gym
-    import numpy as np
 
+    from rss_gym.envs.tabletop.conditions import zone_distance
     from rss_gym.envs.tabletop.expert import PUSH_SETTLED
 
     env = gym.make(rss_gym.suite("long").env_id)
@@ -104,6 +104,6 @@ def test_a_push_goes_on_well_into_the_zone_before_the_next_step(task):
                 break
         assert info["is_success"], (task, k)
         # the next step leaves the pushed object where the push left it
-        off = np.linalg.norm(e.pos(pushed.object)[:2] - e.zone_xy(pushed.destination))
+        off = zone_distance(e, pushed.object, pushed.destination)
         assert off < PUSH_SETTLED + 0.005, (task, k, off)
     env.close()

@@ -286,10 +286,6 @@ def _share_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
 LOW_TASK = 0.7  # a task under this Origin success rate is named under the per-task table
 
 
-def _task_label(row: EpisodeRow) -> str:
-    return row.task_id or f"{row.suite}_{row.task:02d}"
-
-
 def _per_task_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
     """Table 1's Origin episodes per task and method (successes / episodes), then each method's
     lowest task and its tasks under ``LOW_TASK``: a suite's rate can hide a task that always fails."""
@@ -298,8 +294,8 @@ def _per_task_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
         return []
     by_method = group_by(origin, lambda r: r.method)
     methods = ordered(by_method, METHODS)
-    order = {suite: i for i, suite in enumerate(all_suites())}
-    by_task = group_by(origin, lambda r: (order.get(r.suite, len(order)), r.suite, r.task))
+    suites = ordered((r.suite for r in origin), all_suites())
+    by_task = group_by(origin, lambda r: (suites.index(r.suite), r.task))
     lines = [
         "## Origin per task",
         "",
@@ -317,9 +313,9 @@ def _per_task_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
             t = tally(r for r in task_rows if r.method == method)
             cells.append(f"{t.successes}/{t.n}" if t.n else "–")
             if t.n:
-                per_method[method].append((_task_label(first), t))
+                per_method[method].append((first.task_id, t))
         instruction = first.instruction_original.replace("|", "\\|")
-        lines.append(f"| {first.suite} | {_task_label(first)} | {instruction} | " + " | ".join(cells) + " |")
+        lines.append(f"| {first.suite} | {first.task_id} | {instruction} | " + " | ".join(cells) + " |")
     lines.append("")
     for method in methods:
         tasks = per_method[method]

@@ -61,10 +61,17 @@ def is_stacked(env: TabletopEnv, obj: str, base: str) -> bool:
     return bool(centred and -0.01 < dz < 0.015 and base_down and is_released(env, obj))
 
 
+ZONE_RADIUS = 0.05  # m: an object on the table this close to a zone's centre is in the zone
+
+
+def zone_distance(env: TabletopEnv, obj: str, zone: str) -> float:
+    """How far (m, in the table's plane) ``obj`` is from the centre of ``zone``."""
+    return float(np.linalg.norm(env.pos(obj)[:2] - env.zone_xy(zone)))
+
+
 def in_zone(env: TabletopEnv, obj: str, zone: str) -> bool:
-    o = env.pos(obj)
-    on_table = o[2] < TABLE_TOP + object_spec(obj).rest_height + 0.01
-    return bool(np.linalg.norm(o[:2] - env.zone_xy(zone)) < 0.05 and on_table)
+    on_table = env.pos(obj)[2] < TABLE_TOP + object_spec(obj).rest_height + 0.01
+    return bool(zone_distance(env, obj, zone) < ZONE_RADIUS and on_table)
 
 
 def step_done(env: TabletopEnv, verb: str, b: Binding) -> bool:

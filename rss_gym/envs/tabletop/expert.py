@@ -25,10 +25,10 @@ SAFE_Z = TABLE_TOP + 0.09
 CARRY_TOLERANCE = 0.01  # the least xy distance (m) from above the destination within which the hand lowers
 FUNNEL = 0.3  # how much farther off (m per m of height above the release) the hand may be and still lower
 # The expert counts a push as done only once the object is this close (m) to the zone's centre,
-# half the zone's radius (conditions.in_zone: 0.05): a push that stopped where the zone begins
-# would leave the demonstrations' states just inside and just outside it alike, "go on" beside
-# "push more", and a policy imitating them stops on the boundary, in or out.
-PUSH_SETTLED = 0.025
+# half the zone's radius: a push that stopped where the zone begins would leave the
+# demonstrations' states just inside and just outside it alike, "go on" beside "push more", and
+# a policy imitating them stops on the boundary, in or out.
+PUSH_SETTLED = conditions.ZONE_RADIUS / 2
 
 
 class _PickPlace:
@@ -112,7 +112,8 @@ class TabletopExpert(ScriptedExpert):
 
     It reads the simulator state of the env it was made for (as LIBERO's and Meta-World's
     scripted policies do) and keeps no memory of its own: the next step of the task is the first
-    whose condition does not hold (a push's, not until the object is well inside its zone), and the skill's phase is read from the state, so any state
+    whose condition does not hold (a push's, not until the object is well inside its zone), and
+    the skill's phase is read from the state, so any state
     (a restored one, or one a learner reached) gets the same action. ``noise`` adds Gaussian
     action noise of that scale to the motion, for diverse demonstrations.
     """
@@ -137,7 +138,7 @@ class TabletopExpert(ScriptedExpert):
             return False
         if verb != "push":
             return True
-        return bool(np.linalg.norm(self.env.pos(b.object)[:2] - self.env.zone_xy(b.destination)) < PUSH_SETTLED)
+        return conditions.zone_distance(self.env, b.object, b.destination) < PUSH_SETTLED
 
     def act(self, obs=None) -> np.ndarray:
         steps = self.env.bound_steps()
