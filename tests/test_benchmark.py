@@ -543,10 +543,12 @@ def test_a_resume_refuses_a_run_started_with_other_experts(tmp_path):
     meta = prepare_run(run, config, resume=False)
     assert meta["expert_revision"] == EXPERT_REVISION
     assert prepare_run(run, config, resume=True) == meta
-    for older in (
-        {**meta, "expert_revision": EXPERT_REVISION - 1},
-        {k: v for k, v in meta.items() if k != "expert_revision"},
+    for older, revision in (
+        ({**meta, "expert_revision": EXPERT_REVISION - 1}, EXPERT_REVISION - 1),
+        ({k: v for k, v in meta.items() if k != "expert_revision"}, 1),
     ):
         (run / "run.json").write_text(json.dumps(older))
-        with pytest.raises(ValueError, match=f"experts' revision 1, and this rss-gym's are revision {EXPERT_REVISION}"):
+        with pytest.raises(
+            ValueError, match=f"experts' revision {revision}, and this rss-gym's are revision {EXPERT_REVISION}"
+        ):
             prepare_run(run, config, resume=True)

@@ -107,3 +107,28 @@ def test_a_push_goes_on_well_into_the_zone_before_the_next_step(task):
         off = zone_distance(e, pushed.object, pushed.destination)
         assert off < PUSH_SETTLED + 0.005, (task, k, off)
     env.close()
+
+
+@pytest.mark.parametrize("init_state", [36, 44])
+def test_closing_fingers_keep_hold_of_a_can(init_state):
+    """At the servo's full force (up to 1,500 N) the fingers drove through the soft contacts of a
+    4.6 cm can and it shot out sideways: the yellow can's expert failed on exactly these two of its
+    50 initial states, and the policies dropped cans the same way. With closing capped
+    (FINGER_FORCE_RANGE) the can stays in the hand from the grasp to the basket."""
+    import gymnasium as gym
+
+    env = gym.make(rss_gym.suite("object").env_id)
+    obs, info = env.reset(options={"task": 8, "init_state": init_state})
+    e = env.unwrapped
+    can = e.bound_steps()[0][1].object
+    guide = rss_gym.expert(env)
+    grasps, held = 0, False
+    for _ in range(rss_gym.suite("object").max_episode_steps):
+        obs, _, terminated, truncated, info = env.step(guide.act(obs))
+        grasps += e.holds(can) and not held
+        held = e.holds(can)
+        if terminated or truncated:
+            break
+    env.close()
+    assert info["is_success"], init_state
+    assert grasps == 1, grasps  # one grasp: the can was never lost and grasped again

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-# Bumped whenever a scripted expert's actions change (2: a Tabletop push goes on until the object
-# is well inside its zone), so that demonstrations cached by an older expert are not reused.
-EXPERT_REVISION = 2
+# Bumped whenever a scripted expert's actions, or the physics they are recorded in, change (2: a
+# Tabletop push goes on until the object is well inside its zone; 3: the Tabletop fingers close
+# with at most 300 N), so that demonstrations cached by an older expert are not reused.
+EXPERT_REVISION = 3
 
 
 class ScriptedExpert:

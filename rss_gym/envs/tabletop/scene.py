@@ -158,6 +158,17 @@ def _object_xml(spec: ObjectSpec, pos: tuple[float, float, float]) -> str:
     raise ValueError(f"unknown object kind {spec.kind!r}")
 
 
+# The fingers' position servos (kp 30,000, as gymnasium-robotics' Fetch) squeeze with up to 30,000 x
+# 0.05 m = 1,500 N when told to close. A 0.2 kg object's soft contacts give way under that: the
+# fingers drove through a 4.6 cm can and it shot out sideways (the yellow can's expert failed on 2
+# of 50 initial states; the policies dropped cans the same way). Closing is capped at 300 N, which
+# the can's contacts hold (the fingers still sink well into it: MuJoCo's contact softness scales
+# with the lighter body's mass), and with it every task's expert succeeds on all 50 initial states
+# (docs/expert_success.md). Stiffer contacts (solimp 0.95-0.99, solref 0.008-0.01) were tried and
+# held cans worse. Opening keeps the servo's full force (the upper bound is above what kp reaches).
+FINGER_FORCE_RANGE = "-300 6000"
+
+
 def scene_xml(object_names: list[str], zones: dict[str, tuple[float, float]]) -> str:
     """The MJCF text of a scene holding ``object_names`` and flat marked ``zones`` on the table."""
     assets = _fetch_assets()
@@ -199,9 +210,9 @@ def scene_xml(object_names: list[str], zones: dict[str, tuple[float, float]]) ->
   <contact>{"".join(excludes)}</contact>
   <actuator>
     <position ctrllimited="true" ctrlrange="0 0.2" joint="robot0:l_gripper_finger_joint" kp="30000"
-              name="robot0:l_gripper_finger_joint" user="1"/>
+              forcelimited="true" forcerange="{FINGER_FORCE_RANGE}" name="robot0:l_gripper_finger_joint" user="1"/>
     <position ctrllimited="true" ctrlrange="0 0.2" joint="robot0:r_gripper_finger_joint" kp="30000"
-              name="robot0:r_gripper_finger_joint" user="1"/>
+              forcelimited="true" forcerange="{FINGER_FORCE_RANGE}" name="robot0:r_gripper_finger_joint" user="1"/>
   </actuator>
 </mujoco>"""
 
