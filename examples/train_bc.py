@@ -28,6 +28,7 @@ import torch  # noqa: E402
 
 import rss_gym  # noqa: E402
 from rss_gym.demos import DemoDataset, collect_demos, env_args  # noqa: E402
+from rss_gym.envs.scripted_expert import EXPERT_REVISION  # noqa: E402
 from rss_gym.envs.tabletop.env import state_slots  # noqa: E402
 from rss_gym.evaluation import evaluate  # noqa: E402
 from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, save_policy, train_bc  # noqa: E402
@@ -44,7 +45,7 @@ class Args:
     text_encoder: str = "minilm"  # minilm (frozen) | hashing (trainable)
     null_instruction: str = "token"  # token (learned null, not any text) | empty ("" is the null)
     pointer: bool = True  # attention from the instruction over the state's objects (state obs only)
-    demos: str = ""  # default: runs/demos/<suite>_<n>.hdf5 per suite
+    demos: str = ""  # default: runs/demos/<suite>_<n>_expert<revision>.hdf5 per suite
     # comma-separated HDF5 files trained on beside the demonstrations, e.g. relabelled rollouts
     # from `rss-gym collect --policy` or an earlier run's dagger/<suite>_round<i>.hdf5
     extra_demos: str = ""
@@ -136,7 +137,9 @@ def main(args: Args) -> dict:
     paths = []
     for suite in suites:
         noise = f"_noise{args.noise:g}" if args.noise != 0.1 else ""
-        demos = Path(args.demos or f"runs/demos/{suite}_{args.episodes_per_task}{tag}{noise}.hdf5")
+        # the experts' revision in the name: a cache of older experts is not reused
+        name = f"{suite}_{args.episodes_per_task}{tag}{noise}_expert{EXPERT_REVISION}.hdf5"
+        demos = Path(args.demos or f"runs/demos/{name}")
         if not demos.exists():
             collect_demos(
                 suite,

@@ -195,6 +195,25 @@ def test_the_examples_refuse_to_replace_an_earlier_output(tmp_path, script):
     assert (tmp_path / earlier).read_text() == "mine"
 
 
+def test_train_bc_does_not_reuse_demonstrations_of_older_experts(tmp_path):
+    """examples/train_bc.py caches its demonstrations under runs/demos/; a file cached before a
+    change to the experts (one named without their revision, as the example used to) is not
+    read: the default name carries EXPERT_REVISION, as the benchmark's cache does."""
+    from rss_gym.envs.scripted_expert import EXPERT_REVISION
+
+    stale = tmp_path / "runs" / "demos" / "goal_1.hdf5"
+    stale.parent.mkdir(parents=True)
+    stale.write_text("demonstrations of older experts")
+    args = ["--suite", "goal", "--episodes-per-task", "1", "--steps", "1", "--batch-size", "8", "--eval-episodes", "1"]
+    p = subprocess.run(
+        [sys.executable, str(HERE.parent / "examples" / "train_bc.py"), *args, "--text-encoder", "hashing", "--out", "run"],
+        cwd=tmp_path, capture_output=True, text=True, timeout=600, env={**os.environ, "MUJOCO_GL": "egl"},
+    )  # fmt: skip
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert (tmp_path / "runs" / "demos" / f"goal_1_expert{EXPERT_REVISION}.hdf5").exists()
+    assert stale.read_text() == "demonstrations of older experts"
+
+
 # the console script and the current folder
 
 
