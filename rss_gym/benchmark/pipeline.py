@@ -249,8 +249,9 @@ def write_videos(config: BenchmarkConfig, run_dir: Path, policy_dir: Path) -> li
     out = []
     for task, k, label in video_episodes(config, read_rows(run_dir / "results.jsonl")):
         path = run_dir / "videos" / f"{s.name}_task{task}_init{k}_{label}.mp4"
+        name = str(path.relative_to(run_dir))  # recorded relative to the run, which may be moved or copied
         if path.exists():
-            out.append({"path": str(path)})
+            out.append({"path": name})
             continue
         tmp = path.with_suffix(".partial.mp4")
         spec = episode(s.name, task, k, perturbation_spec(label), config.seed)
@@ -258,5 +259,5 @@ def write_videos(config: BenchmarkConfig, run_dir: Path, policy_dir: Path) -> li
             tmp, ("base", actor.lockstep_fn(1.0)), (f"+RAS gamma {gamma:g}", actor.lockstep_fn(gamma)), spec, v.size
         )
         os.replace(tmp, path)
-        out.append({**result, "path": str(path)})
+        out.append({**result, "path": name})
     return out
