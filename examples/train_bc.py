@@ -27,8 +27,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 import rss_gym  # noqa: E402
-from rss_gym.demos import DemoDataset, collect_demos, env_args  # noqa: E402
-from rss_gym.envs.scripted_expert import EXPERT_REVISION  # noqa: E402
+from rss_gym.demos import DemoDataset, cached_demos, env_args  # noqa: E402
 from rss_gym.envs.tabletop.env import state_slots  # noqa: E402
 from rss_gym.evaluation import evaluate  # noqa: E402
 from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, save_policy, train_bc  # noqa: E402
@@ -45,7 +44,7 @@ class Args:
     text_encoder: str = "minilm"  # minilm (frozen) | hashing (trainable)
     null_instruction: str = "token"  # token (learned null, not any text) | empty ("" is the null)
     pointer: bool = True  # attention from the instruction over the state's objects (state obs only)
-    demos: str = ""  # default: runs/demos/<suite>_<n>_expert<revision>.hdf5 per suite
+    demos: str = ""  # default: the cache runs/demos/ (rss_gym.demos.cache_path), as the benchmark's
     # comma-separated HDF5 files trained on beside the demonstrations, e.g. relabelled rollouts
     # from `rss-gym collect --policy` or an earlier run's dagger/<suite>_round<i>.hdf5
     extra_demos: str = ""
@@ -131,25 +130,20 @@ def main(args: Args) -> dict:
     if args.obs_mode not in OBS_MODES:
         raise SystemExit(f"unknown --obs-mode {args.obs_mode!r}; valid: {list(OBS_MODES)}")
     pixels = "pixels" in args.obs_mode
-    tag = f"_{args.obs_mode.replace('+', '_')}{args.image_size}" if pixels else ""
     if args.demos and len(suites) > 1:
         raise SystemExit("--demos names one file: give it with a single --suite")
     paths = []
     for suite in suites:
-        noise = f"_noise{args.noise:g}" if args.noise != 0.1 else ""
-        # the experts' revision in the name: a cache of older experts is not reused
-        name = f"{suite}_{args.episodes_per_task}{tag}{noise}_expert{EXPERT_REVISION}.hdf5"
-        demos = Path(args.demos or f"runs/demos/{name}")
-        if not demos.exists():
-            collect_demos(
-                suite,
-                demos,
-                args.episodes_per_task,
-                noise=args.noise,
-                seed=args.seed,
-                obs_mode=args.obs_mode,
-                image_size=args.image_size,
-            )
+        if args.demos:
+            demos = Path(args.demos)
+        else:  # the cache the benchmark uses too: reused only if collected with these arguments
+            try:
+                demos = cached_demos(
+                    suite, "runs/demos", args.episodes_per_task, noise=args.noise, seed=args.seed,
+                    obs_mode=args.obs_mode, image_size=args.image_size,
+                )  # fmt: skip
+            except ValueError as e:
+                raise SystemExit(str(e)) from None
         recorded = env_args(demos)
         if recorded["suite"] != suite:
             raise SystemExit(f"{demos} holds demonstrations of {recorded['suite']!r}, not of {suite!r}")

@@ -30,7 +30,7 @@ class PolicyConfig:
     text_dim: int = 128
     hidden: int = 256
     layers: int = 3
-    horizon: int = 1  # actions per prediction (the flow head's chunk)
+    horizon: int = 1  # actions per prediction: a chunk for the flow and Gaussian heads (tokens: 1)
     execute: int = 1  # of each predicted chunk, the actions executed before the policy is asked again
     flow_steps: int = 10
     bins: int = 21
@@ -50,6 +50,8 @@ class PolicyConfig:
             raise ValueError("a policy needs a state_dim, an image_size or both")
         if self.image_size is not None:
             self.image_size = tuple(self.image_size)
+        if self.head == "tokens" and self.horizon != 1:
+            raise ValueError(f"the tokens head predicts one action: horizon must be 1, got {self.horizon}")
         if not 1 <= self.execute <= self.horizon:
             raise ValueError(f"execute must be in [1, horizon={self.horizon}], got {self.execute}")
 

@@ -51,3 +51,27 @@ def test_loader_yields_torch_batches(tmp_path):
     assert isinstance(batch["instruction"], list) and len(batch["instruction"]) == 16
     heldout = DemoDataset(path, split="heldout")
     assert {d.task_index for d in heldout.demos} == {4}
+
+
+def test_the_cache_reuses_a_file_only_if_its_experts_and_arguments_are_the_ones_asked_for(tmp_path):
+    import json
+
+    import pytest
+
+    from rss_gym.demos import cached_demos
+    from rss_gym.envs.scripted_expert import EXPERT_REVISION
+
+    path = cached_demos("goal", tmp_path, 1, noise=0.1, seed=3, workers=1, progress=False)
+    first = path.read_bytes()
+    assert cached_demos("goal", tmp_path, 1, noise=0.1, seed=3, workers=1, progress=False) == path
+    assert path.read_bytes() == first, "reused as it is, not collected again"
+    assert cached_demos("goal", tmp_path, 1, noise=0.1, seed=4, workers=1, progress=False) != path  # its own file
+
+    # the same name, written by other experts (say, a file copied from an older install): refused, kept
+    with h5py.File(path, "r+") as f:
+        recorded = json.loads(f["data"].attrs["env_args"])
+        f["data"].attrs["env_args"] = json.dumps({**recorded, "expert_revision": EXPERT_REVISION - 1})
+    changed = path.read_bytes()
+    with pytest.raises(ValueError, match=f"expert_revision {EXPERT_REVISION - 1} \\(asked for {EXPERT_REVISION}\\)"):
+        cached_demos("goal", tmp_path, 1, noise=0.1, seed=3, workers=1, progress=False)
+    assert path.read_bytes() == changed, "nothing the cache did not write is replaced"

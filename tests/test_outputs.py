@@ -198,8 +198,8 @@ def test_the_examples_refuse_to_replace_an_earlier_output(tmp_path, script):
 def test_train_bc_does_not_reuse_demonstrations_of_older_experts(tmp_path):
     """examples/train_bc.py caches its demonstrations under runs/demos/; a file cached before a
     change to the experts (one named without their revision, as the example used to) is not
-    read: the default name carries EXPERT_REVISION, as the benchmark's cache does."""
-    from rss_gym.envs.scripted_expert import EXPERT_REVISION
+    read: it shares the benchmark's cache, whose names carry the experts' revision and seed."""
+    from rss_gym.demos import cache_path, env_args
 
     stale = tmp_path / "runs" / "demos" / "goal_1.hdf5"
     stale.parent.mkdir(parents=True)
@@ -210,7 +210,8 @@ def test_train_bc_does_not_reuse_demonstrations_of_older_experts(tmp_path):
         cwd=tmp_path, capture_output=True, text=True, timeout=600, env={**os.environ, "MUJOCO_GL": "egl"},
     )  # fmt: skip
     assert p.returncode == 0, p.stderr[-2000:]
-    assert (tmp_path / "runs" / "demos" / f"goal_1_expert{EXPERT_REVISION}.hdf5").exists()
+    cached = cache_path(tmp_path / "runs" / "demos", "goal", 1, noise=0.1, seed=0)
+    assert env_args(cached)["seed"] == 0 and env_args(cached)["episodes_per_task"] == 1
     assert stale.read_text() == "demonstrations of older experts"
 
 

@@ -69,6 +69,32 @@ def test_act_and_steered_act_on_env_observations(demos):
     assert np.allclose(ResidualSteering(policy, gamma=1.0).act(obs), a)
 
 
+def test_a_gaussian_over_a_chunk_learns_the_next_actions_and_executes_the_first(demos):
+    from rss_gym.demos import DemoDataset
+
+    config = PolicyConfig(head="gaussian", state_dim=184, horizon=4, execute=2, hidden=64, text_dim=32)
+    policy, _ = train_bc(build_policy(config), demos, TrainConfig(steps=400, batch_size=64, warmup=20), progress=False)
+    data = DemoDataset(demos, obs_keys=policy.obs_keys, action_horizon=4)
+    idx = range(0, len(data), 7)
+    samples = [data[i] for i in idx]
+    obs = {"state": torch.stack([s["state"] for s in samples]), "instruction": [s["instruction"] for s in samples]}
+    chunks = torch.stack([s["actions"] for s in samples]).float()  # (B, 4, 4): each state's next four actions
+    with torch.no_grad():
+        out = policy(obs)
+    assert out.mean.shape == chunks.shape
+    fit = ((out.mean - chunks) ** 2).mean()
+    # the same first action held for the whole chunk fits the demonstration's future worse
+    held = ((out.mean[:, :1].expand_as(chunks) - chunks) ** 2).mean()
+    assert fit < 0.5 * held, (fit, held)
+    torch.testing.assert_close(policy.to_action(out), out.mean[:, 0])
+    torch.testing.assert_close(policy.to_chunk(out), out.mean[:, :2])
+    # steering combines every action of the chunk: null + gamma * (cond - null)
+    steered = ResidualSteering(policy, gamma=2.0)(obs).mean
+    with torch.no_grad():
+        null = policy({**obs, "instruction": [policy.null_instruction] * len(obs["instruction"])}).mean
+    torch.testing.assert_close(steered, null + 2.0 * (out.mean - null))
+
+
 class RecordingTeacher(GrammarTeacher):
     def __init__(self):
         super().__init__("train")

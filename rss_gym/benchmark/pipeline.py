@@ -32,7 +32,7 @@ from rss_gym.benchmark.plan import (
 from rss_gym.benchmark.report import write_report
 from rss_gym.benchmark.run_files import atomic_json, atomic_text, versions
 from rss_gym.benchmark.videos import side_by_side
-from rss_gym.demos import collect_demos
+from rss_gym.demos import cached_demos
 from rss_gym.demos.dataset import DemoDataset
 from rss_gym.envs.scripted_expert import EXPERT_REVISION
 from rss_gym.evaluation.execution import execute
@@ -96,15 +96,10 @@ def prepare_run(run_dir: Path, config: BenchmarkConfig, resume: bool) -> dict:
 def demos_for(suite: str, config: BenchmarkConfig, run_dir: Path, workers: int | None, progress: bool) -> Path:
     """The suite's demonstrations: reused from the cache (or the run) when present, else collected."""
     d = config.demos
-    n, noise, seed = d.episodes_per_task, d.noise, config.seed
     folder = Path(d.cache) if d.cache else run_dir / "demos"
-    path = folder / f"{suite}_{n}demos_noise{noise:g}_seed{seed}_expert{EXPERT_REVISION}.hdf5"
-    if not path.exists():
-        folder.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".partial.hdf5")
-        collect_demos(suite, tmp, n, noise=noise, seed=seed, workers=workers, progress=progress)
-        os.replace(tmp, path)
-    return path
+    return cached_demos(
+        suite, folder, d.episodes_per_task, noise=d.noise, seed=config.seed, workers=workers, progress=progress
+    )
 
 
 def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: BenchmarkConfig, progress: bool) -> Path:

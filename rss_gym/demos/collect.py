@@ -10,6 +10,7 @@ from tqdm import tqdm
 
 from rss_gym.demos.hdf5 import write_demos
 from rss_gym.demos.rollout import DEMO_INIT_OFFSET, DemoJob, DemoRun, run_demo, run_many, task_count
+from rss_gym.envs.scripted_expert import EXPERT_REVISION
 from rss_gym.envs.tabletop.env import state_layout
 from rss_gym.tasks import suite as get_suite
 
@@ -70,7 +71,14 @@ def collect_demos(
     if short:
         raise RuntimeError(f"the expert fell short of {episodes_per_task} successes on tasks {short} of {name}")
     runs = [run for t in task_ids for run in sorted(kept[t], key=lambda r: r.job.init_state)]
-    env_args = {"suite": name if env_id is None else None, "env_id": env_id or s.env_id, "noise": noise}
+    env_args = {
+        "suite": name if env_id is None else None,
+        "env_id": env_id or s.env_id,
+        "noise": noise,
+        "seed": seed,
+        "episodes_per_task": episodes_per_task,
+        "expert_revision": EXPERT_REVISION,  # rss-gym's scripted experts (Meta-World's are its own)
+    }
     layout = None
     if env_id is None:
         env_args.update(obs_mode=obs_mode, image_size=image_size)
