@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -396,6 +397,53 @@ def test_a_policy_trains_to_the_same_weights_whatever_ran_before(tmp_path):
     torch.rand(1000)  # whatever drew random numbers before
     second = train_policy(job, [demos], tmp_path / "b", config, progress=False)
     assert (first / "model.safetensors").read_bytes() == (second / "model.safetensors").read_bytes()
+
+
+def test_training_waves_put_independent_policies_side_by_side_and_adapted_ones_after_their_parents():
+    from rss_gym.benchmark.config import Dagger
+    from rss_gym.benchmark.plan import training_waves
+
+    quick = load_config(None)
+    waves = training_waves(quick, workers=2, cores=2)
+    assert [([j.name for j in w], t) for w, t in waves] == [(["base", "mcsi"], 1)]
+    assert [t for _, t in training_waves(quick, workers=2, cores=4)] == [2]
+    assert [([j.name for j in w], t) for w, t in training_waves(quick, workers=1, cores=2)] == [
+        (["base"], 2),
+        (["mcsi"], 2),
+    ]
+    with_dagger = dataclasses.replace(quick, dagger=Dagger(1, 1, 10, "retrain", 0.5, 0.5))
+    assert [len(w) for w, _ in training_waves(with_dagger, workers=2, cores=2)] == [1, 1], (
+        "DAgger's rollouts take the workers"
+    )
+
+    tiny = load_config(TINY)
+    waves = training_waves(tiny, workers=2, cores=2)
+    place = {(j.suite, j.name): i for i, (w, _) in enumerate(waves) for j in w}
+    assert sorted(place) == sorted((j.suite, j.name) for j in policy_jobs(tiny))
+    adapted = [j for j in policy_jobs(tiny) if j.init_from]
+    assert adapted and all(place[(j.suite, j.name)] > place[(j.suite, j.init_from)] for j in adapted)
+
+
+def test_a_policy_of_a_wave_trained_again_alone_comes_out_to_the_same_bytes(tmp_path):
+    """A resumed run trains only the policies missing from a wave, in the driver: each must get the
+    weights it got side by side with the others in a spawned process."""
+    from rss_gym.benchmark.pipeline import demos_for, train_policies
+
+    config = load_config(TINY)
+    demos = {"goal": demos_for("goal", config, tmp_path, workers=1, progress=False)}
+    policies = tmp_path / "policies"
+    said = []
+    train_policies(config, demos, policies, workers=2, progress=False, log=said.append)
+    assert any("side by side" in m for m in said), said
+    weights = {p: p.read_bytes() for p in policies.glob("*/*/model.safetensors")}
+    assert len(weights) == len(policy_jobs(config))
+    again = next(p for p in weights if p.parent.name == "mcsi")
+    shutil.rmtree(again.parent)
+    said.clear()
+    train_policies(config, demos, policies, workers=2, progress=False, log=said.append)
+    assert not any("side by side" in m for m in said), "only the missing policy is trained"
+    assert again.read_bytes() == weights[again]
+    assert {p: p.read_bytes() for p in policies.glob("*/*/model.safetensors")} == weights
 
 
 def test_evaluate_and_rss_gym_eval_run_the_same_episodes(tmp_path):

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from rss_gym.benchmark.config import BenchmarkConfig
-from rss_gym.benchmark.plan import SHARED, build_units, demo_suites, policy_config, policy_jobs
+from rss_gym.benchmark.plan import SHARED, build_units, demo_suites, policy_config, policy_jobs, training_waves
 from rss_gym.demos.rollout import DEMO_INIT_OFFSET, DemoJob, run_demo, run_many
 from rss_gym.evaluation.policy_source import Actor
 from rss_gym.evaluation.rollouts import EnvPool, episode, run_episodes
@@ -41,7 +41,7 @@ class Rates:
     env_step: dict[str, float]  # an env step alone, per suite
     reset: dict[str, float]  # an episode's reset, per suite
     demo_length: dict[str, float]  # the expert's episode length, per suite (steps)
-    train_step: dict[str, float]  # an optimizer step, per head
+    train_step: dict[str, dict[int, float]]  # an optimizer step, per head and torch threads (as the plan trains)
     eval_overhead: float  # an evaluation env step's cost beyond the env's own step (its share of the
     #   batched policy call, the instruction's perturbation and encoding, the lockstep runner)
     steered_overhead: float  # the same, steered (the doubled batch)
@@ -152,8 +152,9 @@ def _worker_start() -> float:
     return time.perf_counter() - start
 
 
-def measure_rates(config: BenchmarkConfig) -> Rates:
-    """Measure this machine's rates for ``config`` (a few seconds, one thread as a worker has)."""
+def measure_rates(config: BenchmarkConfig, workers: int | None = None) -> Rates:
+    """Measure this machine's rates for ``config`` on ``workers`` processes (default: one per core;
+    a few seconds, one thread as a worker has, training on the threads the plan gives it)."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -187,8 +188,8 @@ def measure_rates(config: BenchmarkConfig) -> Rates:
         rng = np.random.default_rng(0)
         words = ["put", "the", "red", "cube", "on", "plate", "open", "drawer", "push", "bowl"]
         texts = [" ".join(rng.choice(words, 6)) for _ in range(64)]
-        train_step = {}
-        torch.set_num_threads(threads)  # training runs on the driver's threads
+        train_step: dict[str, dict[int, float]] = {}
+        waves = training_waves(config, workers or config.workers or os.cpu_count() or 1, os.cpu_count() or 1)
         for head, policy in policies.items():
             policy.state_encoder.fit(torch.randn(256, state_dim))
             policy.fit_text(texts)
@@ -204,7 +205,10 @@ def measure_rates(config: BenchmarkConfig) -> Rates:
                 opt.step()
 
             policy.train()
-            train_step[head] = _timed(step, 3)
+            train_step[head] = {}
+            for n in sorted({t for wave, t in waves if any(j.head == head for j in wave)}):
+                torch.set_num_threads(n)  # as the plan trains it: alone on the cores, or side by side
+                train_step[head][n] = _timed(step, 3)
         torch.set_num_threads(1)
         policy = next(iter(policies.values())).eval()
         first, pool = suites[0], EnvPool()
@@ -220,14 +224,17 @@ def measure_rates(config: BenchmarkConfig) -> Rates:
 
 def estimate_run(config: BenchmarkConfig, workers: int | None = None, rates: Rates | None = None) -> Estimate:
     """The plan of ``config`` and its estimated time on ``workers`` processes (default: one per core)."""
-    rates = rates or measure_rates(config)
     workers = workers or config.workers or os.cpu_count() or 1
+    rates = rates or measure_rates(config, workers)
     jobs = policy_jobs(config)
     suites = demo_suites(jobs)
     per_suite = {s: len(get_suite(s).tasks) * config.demos.episodes_per_task for s in suites}
     demo_steps = {s: n * rates.demo_length[s] for s, n in per_suite.items()}
     demos_s = sum(n * rates.demo[s] for s, n in per_suite.items()) / workers + rates.worker_start
-    train_s = rates.policy_build + sum(j.steps * rates.train_step[j.head] + rates.policy_load for j in jobs)
+    train_s = rates.policy_build + len(jobs) * rates.policy_load
+    for wave, threads in training_waves(config, workers, os.cpu_count() or 1):
+        seconds = [j.steps * rates.train_step[j.head][threads] for j in wave]  # side by side in a wave
+        train_s += max(max(seconds), sum(seconds) / min(workers, len(wave)))
     dagger_s, dagger_steps = 0.0, 0
     if (d := config.dagger) is not None:  # rollouts to the step limit at worst, and the rounds' steps
         lockstep = d.to_config().num_envs  # rollouts sharing one policy call
@@ -238,7 +245,7 @@ def estimate_run(config: BenchmarkConfig, workers: int | None = None, rates: Rat
                 expert_step = rates.demo[s] / rates.demo_length[s]  # a step with the expert's label, recorded
                 policy_share = rates.eval_overhead * config.eval.batch / lockstep  # the call, at the rollouts' width
                 dagger_s += rollouts * su.max_episode_steps * (expert_step + policy_share)
-            dagger_s += d.rounds * d.steps * rates.train_step[j.head]
+            dagger_s += d.rounds * d.steps * rates.train_step[j.head][os.cpu_count() or 1]
             dagger_steps += d.rounds * d.steps
     units = build_units(config, "policies")
     episodes = Counter()  # (suite, steered) -> episodes

@@ -8,9 +8,11 @@ uninterrupted run with the same config gives.
 from __future__ import annotations
 
 import json
+import multiprocessing as mp
 import os
 import sys
 import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict
 from pathlib import Path
 
@@ -28,6 +30,7 @@ from rss_gym.benchmark.plan import (
     find_job,
     policy_config,
     policy_jobs,
+    training_waves,
 )
 from rss_gym.benchmark.report import write_report
 from rss_gym.benchmark.run_files import atomic_json, atomic_text, versions
@@ -35,7 +38,7 @@ from rss_gym.benchmark.videos import side_by_side
 from rss_gym.demos import cached_demos
 from rss_gym.demos.dataset import DemoDataset
 from rss_gym.envs.scripted_expert import EXPERT_REVISION
-from rss_gym.evaluation.execution import execute
+from rss_gym.evaluation.execution import execute, exit_with_parent
 from rss_gym.evaluation.labels import PERTURBATION_LABELS, perturbation_spec
 from rss_gym.evaluation.policy_source import load_actor
 from rss_gym.evaluation.results import EpisodeRow, ResultsLog, read_rows
@@ -102,10 +105,15 @@ def demos_for(suite: str, config: BenchmarkConfig, run_dir: Path, workers: int |
     )
 
 
+def trained(policy: Path) -> bool:
+    """Whether a policy folder of the run holds a saved policy (both files are written atomically)."""
+    return (policy / "config.json").exists() and (policy / "model.safetensors").exists()
+
+
 def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: BenchmarkConfig, progress: bool) -> Path:
     """Train (or adapt) one policy of the plan on ``demos`` into ``policy_dir/<suite>/<name>``; skipped if it exists."""
     out = policy_dir / job.suite / job.name
-    if (out / "config.json").exists() and (out / "model.safetensors").exists():
+    if trained(out):
         return out
     t = config.train
     mcsi = job.training == "mcsi"
@@ -152,6 +160,43 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: Be
     return save_policy(policy, out, meta)
 
 
+def _train_in_worker(job: PolicyJob, demos: list[Path], policy_dir: Path, config: BenchmarkConfig, threads: int):
+    torch.set_num_threads(threads)
+    start = time.perf_counter()
+    train_policy(job, demos, policy_dir, config, progress=False)
+    return time.perf_counter() - start
+
+
+def train_policies(
+    config: BenchmarkConfig, demos: dict[str, Path], policy_dir: Path, workers: int, progress: bool, log=print
+) -> None:
+    """Train every policy of the plan that is not in ``policy_dir`` yet, wave by wave
+    (:func:`~rss_gym.benchmark.plan.training_waves`): the jobs of a wave side by side in spawned
+    processes, each on the threads the plan gives it."""
+    cores = os.cpu_count() or 1
+    for wave, threads in training_waves(config, workers, cores):
+        todo = [j for j in wave if not trained(policy_dir / j.suite / j.name)]
+        paths = {j.name: [demos[s] for s in j.trains_on] for j in todo}
+        if len(todo) == 1:
+            before = torch.get_num_threads()
+            torch.set_num_threads(threads)
+            try:
+                train_policy(todo[0], paths[todo[0].name], policy_dir, config, progress)
+            finally:
+                torch.set_num_threads(before)
+            continue
+        if not todo:
+            continue
+        log(f"training {', '.join(j.name for j in todo)} side by side, {threads} thread(s) each (no progress bars)")
+        ctx = mp.get_context("spawn")
+        with ProcessPoolExecutor(
+            min(workers, len(todo)), mp_context=ctx, initializer=exit_with_parent, initargs=(os.getpid(),)
+        ) as ex:
+            futures = {ex.submit(_train_in_worker, j, paths[j.name], policy_dir, config, threads): j for j in todo}
+            for f in as_completed(futures):
+                log(f"trained {futures[f].suite}/{futures[f].name} in {f.result():.0f} s")
+
+
 def run_benchmark(
     config: BenchmarkConfig,
     run_dir: str | Path,
@@ -177,8 +222,7 @@ def run_benchmark(
 
     t0 = time.perf_counter()
     policy_dir = run_dir / "policies"
-    for job in jobs:
-        train_policy(job, [demos[s] for s in job.trains_on], policy_dir, config, progress)
+    train_policies(config, demos, policy_dir, workers or os.cpu_count() or 1, progress, log)
     timings["train"] = time.perf_counter() - t0
     log(f"{len(jobs)} policies ready ({timings['train']:.0f} s) in {policy_dir}")
 

@@ -51,6 +51,33 @@ class PolicyJob:
         return self.demo_suites or (self.suite,)
 
 
+def training_waves(config: BenchmarkConfig, workers: int, cores: int) -> list[tuple[list[PolicyJob], int]]:
+    """The plan's policies in waves, each with the torch threads of every job in it.
+
+    The jobs of a wave train side by side in up to ``workers`` processes: a job waits for the
+    wave after the policy it adapts (``init_from``). On a small CPU two processes of one thread
+    each do more optimizer steps together than one process on both threads
+    (``benchmarks/speed/training_side_by_side.py``). With DAgger (whose rollouts take the workers
+    themselves) or one worker, every wave is one job on the ``cores``. The waves depend on the
+    plan alone, not on which policies exist already, so a resumed run trains each policy on the
+    threads an uninterrupted run does (which decides its weights to the bit).
+    """
+    jobs, waves, done = policy_jobs(config), [], set()
+    parallel = 1 if config.dagger is not None else max(1, workers)
+    while len(done) < len(jobs):
+        ready = [
+            j for j in jobs if (j.suite, j.name) not in done and (not j.init_from or (j.suite, j.init_from) in done)
+        ]
+        if not ready:
+            raise ValueError(
+                f"policies {[j.name for j in jobs if (j.suite, j.name) not in done]} adapt ones not in the plan"
+            )
+        for wave in [[j] for j in ready] if parallel == 1 else [ready]:
+            waves.append((wave, max(1, cores // min(parallel, len(wave)))))
+        done |= {(j.suite, j.name) for j in ready}
+    return waves
+
+
 def method_policies(training_gamma: float) -> list[tuple[str, float]]:
     """The paper's four methods as (policy, gamma): base, +RAS, +MCSI, +RAS & MCSI."""
     return [("base", 1.0), ("base", training_gamma), ("mcsi", 1.0), ("mcsi", training_gamma)]

@@ -180,7 +180,7 @@ def execute(
     return {"units": len(todo), "episodes": len(log.keys) - before, "seconds": time.perf_counter() - start}
 
 
-def _exit_with_parent(parent: int) -> None:
+def exit_with_parent(parent: int) -> None:
     """Pool initializer: end this worker when the driver is gone (even killed with -9), rather
     than wait forever on a queue nobody writes to."""
     import threading
@@ -200,7 +200,7 @@ def _run_processes(todo: list[Unit], record, workers: int, retries: int) -> None
     attempts = {u.id: 0 for u in todo}
     while left:
         ctx = mp.get_context("spawn")
-        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_exit_with_parent, initargs=(os.getpid(),)) as ex:
+        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=exit_with_parent, initargs=(os.getpid(),)) as ex:
             futures = {ex.submit(run_unit, u): u for u in left}
             left = []
             while futures:
