@@ -27,7 +27,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 import rss_gym  # noqa: E402
-from rss_gym.demos import DemoDataset, cached_demos, env_args  # noqa: E402
+from rss_gym.demos import DemoDataset, cached_demos, collect_demos, env_args  # noqa: E402
 from rss_gym.envs.tabletop.env import state_slots  # noqa: E402
 from rss_gym.evaluation import evaluate  # noqa: E402
 from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, save_policy, train_bc  # noqa: E402
@@ -44,7 +44,7 @@ class Args:
     text_encoder: str = "minilm"  # minilm (frozen) | hashing (trainable)
     null_instruction: str = "token"  # token (learned null, not any text) | empty ("" is the null)
     pointer: bool = True  # attention from the instruction over the state's objects (state obs only)
-    demos: str = ""  # default: the cache runs/demos/ (rss_gym.demos.cache_path), as the benchmark's
+    demos: str = ""  # a file (collected there if missing); default: the benchmark's cache runs/demos/
     # comma-separated HDF5 files trained on beside the demonstrations, e.g. relabelled rollouts
     # from `rss-gym collect --policy` or an earlier run's dagger/<suite>_round<i>.hdf5
     extra_demos: str = ""
@@ -134,8 +134,13 @@ def main(args: Args) -> dict:
         raise SystemExit("--demos names one file: give it with a single --suite")
     paths = []
     for suite in suites:
-        if args.demos:
+        if args.demos:  # the user's file: collected there first if it does not exist
             demos = Path(args.demos)
+            if not demos.exists():
+                collect_demos(
+                    suite, demos, args.episodes_per_task, noise=args.noise, seed=args.seed, obs_mode=args.obs_mode,
+                    image_size=args.image_size,
+                )  # fmt: skip
         else:  # the cache the benchmark uses too: reused only if collected with these arguments
             try:
                 demos = cached_demos(

@@ -69,6 +69,11 @@ def test_act_and_steered_act_on_env_observations(demos):
     assert np.allclose(ResidualSteering(policy, gamma=1.0).act(obs), a)
 
 
+def test_the_tokens_head_refuses_a_horizon_it_would_ignore():
+    with pytest.raises(ValueError, match="tokens head predicts one action: horizon must be 1, got 4"):
+        PolicyConfig(head="tokens", state_dim=8, horizon=4)
+
+
 def test_a_gaussian_over_a_chunk_learns_the_next_actions_and_executes_the_first(demos):
     from rss_gym.demos import DemoDataset
 
@@ -167,9 +172,10 @@ def test_evaluation_does_not_depend_on_the_number_of_envs(demos):
 
 @pytest.mark.parametrize("head", HEADS)
 def test_image_observations_through_the_cnn(head):
-    policy = build_policy(PolicyConfig(head=head, image_size=(64, 64), horizon=2, hidden=32, text_dim=16))
+    horizon = 1 if head == "tokens" else 2  # the tokens head predicts one action (a horizon is refused)
+    policy = build_policy(PolicyConfig(head=head, image_size=(64, 64), horizon=horizon, hidden=32, text_dim=16))
     obs = {"image": torch.randint(0, 255, (3, 64, 64, 3), dtype=torch.uint8), "instruction": ["press the button"] * 3}
-    actions = torch.rand(3, 2, 4) * 2 - 1
+    actions = torch.rand(3, horizon, 4) * 2 - 1
     loss = policy.loss(obs, actions)
     assert loss.shape == (3,) and torch.isfinite(loss).all()
     loss.mean().backward()
