@@ -176,6 +176,8 @@ def train_policies(
     cores = os.cpu_count() or 1
     for wave, threads in training_waves(config, workers, cores):
         todo = [j for j in wave if not trained(policy_dir / j.suite / j.name)]
+        if not todo:
+            continue
         paths = {j.name: [demos[s] for s in j.trains_on] for j in todo}
         if len(todo) == 1:
             before = torch.get_num_threads()
@@ -184,8 +186,6 @@ def train_policies(
                 train_policy(todo[0], paths[todo[0].name], policy_dir, config, progress)
             finally:
                 torch.set_num_threads(before)
-            continue
-        if not todo:
             continue
         log(f"training {', '.join(j.name for j in todo)} side by side, {threads} thread(s) each (no progress bars)")
         ctx = mp.get_context("spawn")
