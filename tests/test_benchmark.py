@@ -471,6 +471,26 @@ def test_evaluate_and_rss_gym_eval_run_the_same_episodes(tmp_path):
     assert m2 != m6  # parameters are part of the episode's identity
 
 
+def test_evaluate_raises_the_policys_error_rather_than_count_it_a_failure():
+    """A policy that raises (say, trained on states of another layout) is not a policy at 0%."""
+    from rss_gym.evaluation import evaluate
+
+    calls = []
+
+    def act(batch):
+        calls.append(len(batch["instruction"]))
+        if len(calls) > 3:
+            raise ValueError("size of tensor a (184) must match the size of tensor b (248)")
+        return np.zeros((len(batch["instruction"]), 4), dtype=np.float32)
+
+    with pytest.raises(
+        RuntimeError,
+        match=r"2 of 2 episodes raised; the first, goal/policy/gamma1/origin/task0/init0: ValueError: size of tensor a \(184\)",
+    ):
+        evaluate(act, "goal", tasks=[0], episodes_per_task=2, num_envs=2)
+    assert evaluate(lambda b: np.zeros((len(b["instruction"]), 4)), "goal", tasks=[0], episodes_per_task=1)
+
+
 def test_flow_steps_reach_the_call_and_leave_the_cached_policy_as_it_is():
     import torch
 

@@ -11,8 +11,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from rss_gym.demos.collect import collect_demos
-from rss_gym.demos.hdf5 import env_args
+from rss_gym.demos.hdf5 import env_args, recorded_state_layout
 from rss_gym.envs.scripted_expert import EXPERT_REVISION
+from rss_gym.envs.tabletop.env import state_layout
 
 
 def cache_path(
@@ -27,8 +28,9 @@ def cache_path(
 
 def check_cached(path: str | Path, **asked) -> None:
     """Raise ``ValueError`` if the demonstrations in ``path`` were collected with other arguments
-    than ``asked`` (or by other experts than this rss-gym's). A file that does not record an
-    argument (written before it was recorded) is known by its name for it."""
+    than ``asked`` (or by other experts than this rss-gym's), or with states laid out otherwise
+    than this rss-gym's Tabletop state. A file that does not record an argument (written before
+    it was recorded) is known by its name for it."""
     recorded = env_args(path)
     asked = {**asked, "expert_revision": EXPERT_REVISION}
     if "pixels" not in asked.get("obs_mode", "state"):
@@ -37,6 +39,14 @@ def check_cached(path: str | Path, **asked) -> None:
     if differs:
         told = ", ".join(f"{k} {r!r} (asked for {a!r})" for k, (r, a) in differs.items())
         raise ValueError(f"{path} holds demonstrations collected with {told}; move it away or choose another cache")
+    layout = recorded_state_layout(path)
+    if layout is not None and layout != state_layout():
+        ours = max(s.stop for s in state_layout().values())
+        theirs = max(s.stop for s in layout.values())
+        raise ValueError(
+            f"{path} holds states of another layout ({theirs} entries; this rss-gym's Tabletop state has "
+            f"{ours}: an earlier release's); move it away or choose another cache"
+        )
 
 
 def cached_demos(

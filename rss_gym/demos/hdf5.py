@@ -157,6 +157,13 @@ def read_demos(path: str | Path, split: str | None = None, obs_keys: tuple[str, 
     return demos
 
 
+def recorded_state_layout(path: str | Path) -> dict[str, slice] | None:
+    """The state layout a demo file records (Tabletop suites), or None if it records none."""
+    with h5py.File(path, "r") as f:
+        raw = f["data"].attrs.get("state_layout")
+    return None if raw is None else {k: slice(a, b) for k, (a, b) in json.loads(raw).items()}
+
+
 def env_args(path: str | Path) -> dict:
     """The env arguments a demo file was collected with."""
     with h5py.File(path, "r") as f:

@@ -22,11 +22,10 @@ import json
 import shutil
 from pathlib import Path
 
-import h5py
 import numpy as np
 
 from rss_gym.atomic_files import atomic_text
-from rss_gym.demos.hdf5 import env_args, read_demos
+from rss_gym.demos.hdf5 import env_args, read_demos, recorded_state_layout
 from rss_gym.video import VideoWriter
 
 CODEBASE_VERSION = "v3.0"
@@ -46,14 +45,13 @@ def _stats(values: np.ndarray) -> dict:
 
 
 def _state_names(path: Path, dim: int) -> list[str] | None:
-    with h5py.File(path, "r") as f:
-        raw = f["data"].attrs.get("state_layout")
-    if raw is None:
+    layout = recorded_state_layout(path)
+    if layout is None:
         return None
     names = [""] * dim
-    for key, (start, stop) in json.loads(raw).items():
-        for i in range(start, stop):
-            names[i] = f"{key}.{i - start}"
+    for key, entries in layout.items():
+        for i in range(entries.start, entries.stop):
+            names[i] = f"{key}.{i - entries.start}"
     return names
 
 

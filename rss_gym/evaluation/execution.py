@@ -115,7 +115,9 @@ def evaluate(
     seed per episode from its full spec, :func:`run_unit` on lockstep batches of ``num_envs``), so
     an episode here gives the row it gives there. ``act`` runs as it is: steer it yourself, e.g.
     with ``ResidualSteering``. ``name`` is the policy's name in the rows' keys; ``progress``
-    shows a bar of the episodes done.
+    shows a bar of the episodes done. If the policy or an env raised in any episode, it raises
+    ``RuntimeError`` with the first error once all have run (``rss-gym eval`` and the benchmark
+    record such errors in the rows instead, and the report counts them).
     """
     s = get_suite(suite)
     spec = format_spec(perturbation, perturbation_params or {})
@@ -133,9 +135,14 @@ def evaluate(
             for unit in units:
                 rows += run_unit(unit, act, pool)
                 bar.update(len(unit.episodes))
-        return rows
     finally:
         pool.close()
+    failed = [r for r in rows if r.error is not None]
+    if failed:  # a policy that raised is not a policy that failed its tasks
+        raise RuntimeError(
+            f"{len(failed)} of {len(rows)} episodes raised; the first, {failed[0].key}: {failed[0].error}"
+        )
+    return rows
 
 
 def pending_units(units: Sequence[Unit], done: set[str]) -> list[Unit]:
