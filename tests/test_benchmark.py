@@ -162,7 +162,7 @@ def test_tiny_benchmark_writes_rows_report_plots_and_video(tiny_run):
     for heading in ("Origin", "M4", "R1", "10-steps", "+RAS & MCSI"):
         assert heading in report
     assert "- Null instruction: learned: a dedicated learned null token, trained by condition dropout" in report
-    assert "- Regime: gaussian, learned null" in report  # the run's head and null convention, stated
+    assert "- Regime: tokens, learned null" in report  # the run's head and null convention, stated
     share = report.split("## The instruction's share of the output")[1].split("\n## ")[0]
     assert "| +RAS | goal |" in share and "| +RAS & MCSI | goal |" in share
     assert "as its null does: none." in share  # the learned token: no text reaches it
@@ -550,9 +550,12 @@ def test_evaluate_rss_gym_eval_and_the_benchmark_give_the_same_rows(tiny_run, tm
         (*outcome(r, g), r.actions_digest) for r, g in api
     )
     assert len({r.seed for r in bench}) == 20  # the seed is the episode's: the same at every gamma
-    # the digests tell the steered path from the plain one: a wrong steering path cannot pass
+    # the digests tell the steered path from the plain one: a wrong steering path cannot pass (the
+    # quick preset's tokens head executes the most likely bin, which steering need not move in every
+    # episode; a path that did not steer would move it in none)
     digest = {(r.task, r.perturbation_spec, r.gamma): r.actions_digest for r in bench}
-    assert all(digest[(t, p, 1.0)] != digest[(t, p, 1.5)] for t, p, g in digest if g == 1.0)
+    changed = [digest[(t, p, 1.0)] != digest[(t, p, 1.5)] for t, p, g in digest if g == 1.0]
+    assert sum(changed) >= len(changed) // 2, changed
 
 
 def test_the_report_of_rss_gym_eval_shows_every_gamma_its_rows_hold(tmp_path):
@@ -587,10 +590,12 @@ def test_eval_with_a_guard_runs_guarded_ras_as_its_own_method_of_the_checkpoints
     assert len(steered) == 10 and all(r.guard == 0.05 and "/guard0.05/" in r.key for r in steered)
     assert all(r.guard is None for r in guarded if r.gamma == 1.0)
     assert json.loads((guarded_dir / "run.json").read_text())["config"]["guard"] == 0.05
-    # the guard reaches the steering: the actions differ from plain RAS's on every episode, while the
-    # unsteered episodes are the same episodes to the bit
+    # the guard reaches the steering: the actions differ from plain RAS's (in some episodes: the
+    # tokens head executes the most likely bin, which a guard need not move; a guard that did not
+    # reach the steering would move it in none), while the unsteered episodes are the same
+    # episodes to the bit
     ras = {r.task: r.actions_digest for r in plain if r.gamma == 1.5}
-    assert all(r.actions_digest != ras[r.task] for r in steered)
+    assert any(r.actions_digest != ras[r.task] for r in steered)
     unsteered = lambda rows: sorted((r.task, r.actions_digest) for r in rows if r.gamma == 1.0)  # noqa: E731
     assert unsteered(guarded) == unsteered(plain)
     # the benchmark's MCSI rows are this checkpoint's: compare measures the guarded rows from its base

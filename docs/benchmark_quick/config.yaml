@@ -10,7 +10,7 @@ demos:
   noise: 0.1
   cache: runs/demos
 policy:
-  head: gaussian
+  head: tokens
   text_encoder: minilm
   hidden: 256
   null_instruction: token

@@ -16,7 +16,7 @@ demos:
   cache: runs/demos        # demonstrations are reused across runs from here (null: keep them in the run)
 
 policy:                    # base and MCSI are each ONE policy trained on all the suites together
-  head: gaussian           # the main tables' policy: gaussian | tokens | flow
+  head: tokens             # the main tables' policy: tokens | gaussian | flow (docs/training_levers.md, row 34)
   text_encoder: minilm     # minilm (frozen all-MiniLM-L6-v2) | hashing (trainable GRU); docs/text_encoders.md
   hidden: 256
   null_instruction: token  # the null of condition dropout and RAS: token (learned, not any text) | empty ("")
