@@ -45,7 +45,7 @@ def check_cached(path: str | Path, **asked) -> None:
         theirs = max(s.stop for s in layout.values())
         raise ValueError(
             f"{path} holds states of another layout ({theirs} entries; this rss-gym's Tabletop state has "
-            f"{ours}: an earlier release's); move it away or choose another cache"
+            f"{ours}: another release wrote it); move it away or choose another cache"
         )
 
 
