@@ -39,13 +39,12 @@ def check_cached(path: str | Path, **asked) -> None:
     if differs:
         told = ", ".join(f"{k} {r!r} (asked for {a!r})" for k, (r, a) in differs.items())
         raise ValueError(f"{path} holds demonstrations collected with {told}; move it away or choose another cache")
-    layout = recorded_state_layout(path)
-    if layout is not None and layout != state_layout():
-        ours = max(s.stop for s in state_layout().values())
-        theirs = max(s.stop for s in layout.values())
+    layout, current = recorded_state_layout(path), state_layout()
+    if layout is not None and layout != current:
+        size = lambda lay: max(s.stop for s in lay.values())  # noqa: E731
         raise ValueError(
-            f"{path} holds states of another layout ({theirs} entries; this rss-gym's Tabletop state has "
-            f"{ours}: another release wrote it); move it away or choose another cache"
+            f"{path} holds states of another layout ({size(layout)} entries; this rss-gym's Tabletop state has "
+            f"{size(current)}: another release wrote it); move it away or choose another cache"
         )
 
 
