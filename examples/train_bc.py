@@ -1,7 +1,7 @@
 """Behaviour cloning (optionally with MCSI) on Tabletop demonstrations, then evaluation with and
 without ResidualSteering. A single readable file, CleanRL-style: the arguments are the dataclass.
 
-    python examples/train_bc.py --suite all --steps 8000            # one policy for the four suites
+    python examples/train_bc.py --suite all                         # the quick preset's base policy
     python examples/train_bc.py --suite goal --head flow --mcsi-k 4 --batch-size 256
     python examples/train_bc.py --suite goal --obs-mode pixels --image-size 64   # through the CNN
     python examples/train_bc.py --suite all --dagger-rounds 2 --dagger-episodes 10  # then DAgger
@@ -40,7 +40,7 @@ OBS_MODES = ("state", "pixels", "state+pixels")
 @dataclass
 class Args:
     suite: str = "goal"  # a suite, a comma-separated list, or "all"
-    head: str = "gaussian"  # gaussian | flow | tokens
+    head: str = "tokens"  # tokens (the benchmark's, docs/training_levers.md row 34) | gaussian | flow
     text_encoder: str = "minilm"  # minilm (frozen) | hashing (trainable)
     null_instruction: str = "token"  # token (learned null, not any text) | empty ("" is the null)
     pointer: bool = True  # attention from the instruction over the state's objects (state obs only)
@@ -52,7 +52,7 @@ class Args:
     noise: float = 0.1  # the expert's action noise while collecting
     obs_mode: str = "state"  # state | pixels | state+pixels (the policy reads what the demos hold)
     image_size: int = 64  # pixels: square camera images of this size
-    steps: int = 8000
+    steps: int = 7000  # the quick preset's recipe: 7,000 steps of 1,024 at lr 3e-3
     batch_size: int = 1024
     lr: float = 3e-3
     mcsi_k: int = 0  # K > 1: MCSI over the instruction and K - 1 paraphrases per sample

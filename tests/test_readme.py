@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 FILES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 SKIP = "<!-- readme-test: skip"
 SMALLER = {  # README text: what it runs as here
-    "TrainConfig(steps=8000, batch_size=1024, lr=3e-3)": "TrainConfig(steps=2, batch_size=16, lr=3e-3)",
+    "TrainConfig(steps=7000, batch_size=1024, lr=3e-3)": "TrainConfig(steps=2, batch_size=16, lr=3e-3)",
     'episodes_per_task=5, perturbation="mask"': 'episodes_per_task=1, perturbation="mask"',
     '[1.0, 1.5]), "runs/eval-py")': '[1.0, 1.5], episodes_per_task=1), "runs/eval-py", workers=1)',
 }
