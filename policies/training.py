@@ -40,10 +40,13 @@ class TrainConfig:
     # that MCSI sees as many samples per step as plain BC for the same compute.
     mcsi_draws: int = 0
     teacher: str = "grammar"
-    # Matrix products in bfloat16 (autocast; weights, optimizer and loss stay float32) on a CPU with
-    # native bf16 (AMX or AVX512-BF16), where "auto" uses it. benchmarks/speed/training.py measured a
-    # step at batch 1024 with the pointer 1.16x faster, and at batch 256 slower (use "fp32" there).
-    precision: str = "auto"  # auto | bf16 | fp32
+    # fp32 unless asked: "bf16" runs the matrix products in bfloat16 (autocast; weights, optimizer
+    # and loss stay float32), "auto" does so only on a CPU with native bf16 (AMX or AVX512-BF16).
+    # bf16 was 1.16x faster at batch 1024 with the pointer (benchmarks/speed/training.py), but the
+    # quick recipe's tokens policy trained in bf16 diverged after 4,500 steps (loss 1.0 -> 2.5,
+    # Origin 2-64% per suite; docs/training_levers.md, row 38) where fp32 trains it to 0.7, and a
+    # default that depends on the CPU gives the same seed other weights on other machines.
+    precision: str = "fp32"  # fp32 | bf16 | auto
     seed: int = 0
     log_dir: str | None = None
     log_every: int = 50

@@ -344,13 +344,15 @@ def test_the_pointer_hands_the_head_the_entries_of_the_entities_in_the_scene():
 NATIVE_BF16 = torch.cpu._is_amx_tile_supported() or torch.cpu._is_avx512_bf16_supported()
 
 
-def test_bf16_reaches_the_matrix_products_and_fp32_does_not(demos):
+def test_bf16_reaches_the_matrix_products_only_when_asked(demos):
+    """bf16 only when asked: the default trains in fp32 on every CPU, one with native bf16
+    included (where "auto" would take bf16), so that a seed gives the same weights everywhere."""
     from rss_gym.policies.training import uses_bf16
 
     with pytest.raises(ValueError, match="unknown precision 'half'.*'bf16'"):
         uses_bf16("half")
     assert uses_bf16("bf16") and not uses_bf16("fp32") and uses_bf16("auto") == NATIVE_BF16
-    for precision, dtype in (("bf16", torch.bfloat16), ("fp32", torch.float32)):
+    for precision, dtype in (("bf16", torch.bfloat16), ("fp32", torch.float32), (None, torch.float32)):
         torch.manual_seed(0)
         policy = build_policy(PolicyConfig(head="gaussian", state_dim=184, hidden=32))
         seen = set()
@@ -359,7 +361,8 @@ def test_bf16_reaches_the_matrix_products_and_fp32_does_not(demos):
             for m in policy.modules()
             if isinstance(m, torch.nn.Linear)
         ]
-        train_bc(policy, demos, TrainConfig(steps=2, batch_size=16, warmup=1, precision=precision), progress=False)
+        given = {} if precision is None else {"precision": precision}  # None: TrainConfig's default
+        train_bc(policy, demos, TrainConfig(steps=2, batch_size=16, warmup=1, **given), progress=False)
         for h in hooks:
             h.remove()
         assert dtype in seen and (precision == "bf16" or torch.bfloat16 not in seen), (precision, seen)
