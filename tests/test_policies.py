@@ -346,7 +346,7 @@ NATIVE_BF16 = torch.cpu._is_amx_tile_supported() or torch.cpu._is_avx512_bf16_su
 
 def test_bf16_reaches_the_matrix_products_only_when_asked(demos):
     """bf16 only when asked: the default trains in fp32 on every CPU, one with native bf16
-    included (where "auto" would take bf16), so that a seed gives the same weights everywhere."""
+    included (where "auto" takes bf16, in which the quick recipe's tokens policy diverged)."""
     from rss_gym.policies.training import uses_bf16
 
     with pytest.raises(ValueError, match="unknown precision 'half'.*'bf16'"):
