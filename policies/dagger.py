@@ -32,10 +32,12 @@ MODES = ("finetune", "retrain")
 class DaggerConfig:
     rounds: int = 2  # rollout-label-train rounds after the policy trained on the demonstrations
     episodes_per_task: int = 10  # policy rollouts per task and round
-    # Probability of executing the expert's action instead of the policy's, round 1. Pure policy
-    # rollouts (0) spend most of their states stuck where a failing episode stalls, and training on
-    # them made policies worse; with half the steps the expert's, the rollouts stayed on the task
-    # and DAgger did no harm (docs/training_levers.md, "Why DAgger made policies worse").
+    # Probability of executing the expert's action instead of the policy's, round 1. With small
+    # Gaussian policies pure policy rollouts (0) spent most of their states stuck where a failing
+    # episode stalls, and training on them made policies worse, while with half the steps the
+    # expert's DAgger did no harm (docs/training_levers.md, "Why DAgger made policies worse"). With
+    # the tokens head at the full recipe the order reversed: 0 lifted Object by 10 points, 0.5
+    # lowered it (rows 37 and 39). The default stays 0.5, the one that harmed neither head.
     beta: float = 0.5
     beta_decay: float = 0.5  # beta of round i (from 0): beta * beta_decay ** i
     mode: str = "retrain"  # retrain: a fresh policy each round; finetune: go on training the policy

@@ -1,9 +1,14 @@
 # The paper's protocol: 50 evaluation episodes per task (on policies trained on 200 demonstrations per
-# task, 30k steps), with the OOD and denoising-steps experiments. Hours on a laptop; use `--backend ray`
-# to spread the episodes over a cluster. Keys not given come from quick.yaml.
+# task, 30k steps, then one DAgger round), with the OOD and denoising-steps experiments. Hours on a
+# laptop; use `--backend ray` to spread the episodes over a cluster. Keys not given come from quick.yaml.
 preset: full
 demos:
   episodes_per_task: 200
+# One DAgger round of the policy's own rollouts (beta 0), 10 per task, then a fresh policy of the
+# same recipe on the demonstrations and those rollouts: on the tokens head it took Object from
+# 89.6% to 99.8% and every suite to >= 97% (docs/training_levers.md, row 39; beta 0.5 lost
+# Object, row 37). With DAgger each policy trains alone on every core, not side by side.
+dagger: {rounds: 1, episodes_per_task: 10, steps: 30000, mode: retrain, beta: 0.0, beta_decay: 0.5}
 train:
   steps: 30000
   mcsi_k: 8

@@ -35,11 +35,12 @@ train:
 
 # DAgger after each shared policy's BC training: roll the policy out from initial states of its
 # own (2000 on: no demonstration's, no evaluation's), label every state it visits with the
-# expert's action, add those rollouts to the demonstrations and train again; null: off. With beta 0
-# (the policy's actions alone) it made policies worse, with 0.5 no clear difference
-# (docs/training_levers.md); the values here are DaggerConfig's defaults but for steps, which
-# must be given:
-#   dagger: {rounds: 2, episodes_per_task: 10, steps: 7000, mode: retrain, beta: 0.5, beta_decay: 0.5}
+# expert's action, add those rollouts to the demonstrations and train again; null: off (here: it
+# doubles the training, which the quick run's time has no room for). On the Gaussian head beta 0
+# (the policy's actions alone) made small policies worse and 0.5 made no clear difference; on the
+# tokens head at the full recipe beta 0 lifted Object by 10 points and 0.5 lowered it
+# (docs/training_levers.md, rows 32, 37, 39; full.yaml runs one beta-0 round). For example:
+#   dagger: {rounds: 1, episodes_per_task: 10, steps: 7000, mode: retrain, beta: 0.0, beta_decay: 0.5}
 dagger: null
 
 eval:
