@@ -66,7 +66,12 @@ def bare_loop(data: DemoDataset, steps: int, batch: int) -> float:
 
 
 def same_model_loop(
-    data: DemoDataset, steps: int, batch: int, text_encoder: str, precision: str = "fp32", pointer: bool = False
+    data: DemoDataset,
+    steps: int,
+    batch: int,
+    text_encoder: str,
+    precision: str = TrainConfig.precision,
+    pointer: bool = False,
 ) -> float:
     """Seconds for ``steps`` steps of the least a loop over ``train_bc``'s own model can do: the same
     policy, batch, precision and data, its loss, backward and AdamW, nothing else (no condition
@@ -105,7 +110,7 @@ def library(
     text_encoder: str,
     mcsi_k: int = 0,
     draws: int = 0,
-    precision: str = "fp32",
+    precision: str = TrainConfig.precision,
     pointer: bool = False,
 ) -> float:
     """Seconds for ``steps`` steps of ``train_bc`` (its setup included: a few tens of ms)."""
@@ -129,7 +134,9 @@ def main() -> None:
     parser.add_argument("--mcsi-draws", type=int, default=1)
     parser.add_argument("--demos", default="runs/demos/goal_20demos_noise0.1_seed0_expert2.hdf5")
     parser.add_argument(
-        "--precisions", default="fp32", help="TrainConfig.precision values, e.g. fp32,bf16 (default: train_bc's)"
+        "--precisions",
+        default=TrainConfig.precision,
+        help="TrainConfig.precision values, e.g. fp32,bf16 (default: train_bc's)",
     )
     parser.add_argument("--pointer", action="store_true", help="the policy with the pointer (as the benchmark's)")
     args = parser.parse_args()
