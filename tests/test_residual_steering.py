@@ -425,3 +425,64 @@ def test_act_on_a_plain_module_says_what_to_call():
     ):
         steered.act({"state": np.zeros(3), "instruction": "press the button"})
     assert steered({"state": torch.zeros(2, 3), "instruction": ["a", "b"]}).shape == (2, 4)
+
+
+class NumpyPolicy:
+    """A policy server's client as the harness meets it: numpy in, numpy out, one row at a time
+    (``batched``: it answers a doubled batch in full) or refusing batches of more than ``limit``."""
+
+    def __init__(self, kind: str = "dict", limit: int | None = None):
+        self.kind, self.limit, self.calls = kind, limit, []
+
+    def __call__(self, batch):
+        texts = list(batch["instruction"])
+        self.calls.append(texts)
+        if self.limit is not None:
+            texts = texts[: self.limit]
+        state = np.asarray(batch["state"])[: len(texts)]
+        lang = np.array([[len(t) / 10.0, t.count("e") / 3.0, 1.0] for t in texts], dtype=np.float32)
+        chunk = (state[:, None, :] + lang[:, None, :]) * np.arange(1, 5, dtype=np.float32)[None, :, None]
+        if self.kind == "dict":
+            return {"actions": chunk, "count": np.full(len(texts), 7, dtype=np.int64)}
+        if self.kind == "nested":
+            return [chunk, (chunk[:, 0], {"v": chunk.sum(-1)})]
+        if self.kind == "floats":
+            return [float(x) for x in chunk[:, 0, 0]]
+        raise ValueError(self.kind)
+
+
+def numpy_obs(b=3):
+    rng = np.random.default_rng(0)
+    return {"state": rng.normal(size=(b, 3)).astype(np.float32), "instruction": ["put the red cube on the plate"] * b}
+
+
+@pytest.mark.parametrize("limit", [None, 3])  # answers the doubled batch, or only B rows (two calls)
+def test_numpy_outputs_are_steered_as_tensors_are(limit):
+    o = numpy_obs()
+    policy = NumpyPolicy("dict", limit)
+    cond, null = policy(o), policy({**o, "instruction": [""] * 3})
+    got = ResidualSteering(policy, gamma=3.0)(o)
+    assert isinstance(got["actions"], np.ndarray) and got["actions"].dtype == np.float32
+    np.testing.assert_allclose(got["actions"], null["actions"] + 3.0 * (cond["actions"] - null["actions"]), rtol=1e-6)
+    assert not np.allclose(got["actions"], cond["actions"])  # steering did something
+    np.testing.assert_array_equal(got["count"], cond["count"])  # integers: cond's
+    assert policy.calls[2] == o["instruction"] + [""] * 3  # one doubled batch, cond rows then null rows
+
+
+def test_nested_numpy_outputs_are_steered_leaf_by_leaf():
+    o = numpy_obs()
+    policy = NumpyPolicy("nested")
+    cond, null = policy(o), policy({**o, "instruction": [""] * 3})
+    got = ResidualSteering(policy, gamma=2.0)(o)
+    np.testing.assert_allclose(got[0], lin(cond[0], null[0], 2.0), rtol=1e-6)
+    np.testing.assert_allclose(got[1][0], lin(cond[1][0], null[1][0], 2.0), rtol=1e-6)
+    np.testing.assert_allclose(got[1][1]["v"], lin(cond[1][1]["v"], null[1][1]["v"], 2.0), rtol=1e-5)
+
+
+def test_an_output_steering_cannot_combine_raises_naming_its_type():
+    with pytest.raises(TypeError, match="cannot steer an output of type float"):
+        ResidualSteering(NumpyPolicy("floats"), gamma=1.5)(numpy_obs())
+    with pytest.raises(TypeError, match="cannot steer an output of type Beta"):
+        SteeringRule(2.0).combine(torch.distributions.Beta(1.0, 2.0), torch.distributions.Beta(1.0, 3.0))
+    with pytest.raises(ValueError, match="differ in structure"):
+        SteeringRule(2.0).combine({"a": np.ones(2)}, {"b": np.ones(2)})

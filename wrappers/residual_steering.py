@@ -21,6 +21,7 @@ import numpy as np
 import torch
 from stable_baselines3.common.base_class import BaseAlgorithm
 
+from rss_gym.wrappers.output_tree import tree_map
 from rss_gym.wrappers.sb3_steering import SB3Steering
 from rss_gym.wrappers.steering_combine import (
     SteeringOutput,
@@ -248,7 +249,7 @@ class ResidualSteering:
         null = self._null_of(instruction)
         if self.batched and not isinstance(instruction, str):
             b = len(instruction)
-            d_args, d_kwargs = self._doubled_call(where, args, kwargs, b, self._cat(instruction, null))
+            d_args, d_kwargs = self._doubled_call(where, args, kwargs, b, _cat(instruction, null))
             self.calls += 1
             out = fn(*d_args, **d_kwargs)  # the policy's own errors reach the caller, as they are
             if self._takes_doubled(out, b):
@@ -293,7 +294,7 @@ class ResidualSteering:
 
         doubled = both = None
         if self.batched and not isinstance(instruction, str):
-            doubled = self._double_dict(obs, b, self._cat(instruction, null))
+            doubled = self._double_dict(obs, b, _cat(instruction, null))
             both = policy.context(doubled)
             if not self._takes_doubled(both, b, unknown=True):
                 doubled = None
@@ -408,18 +409,20 @@ class ResidualSteering:
                 out[k] = self._double(v, b)
         return out if type(d) is dict else type(d)(out)
 
-    def _double(self, x: Any, b: int) -> Any:
-        if isinstance(x, torch.Tensor):
-            return torch.cat([x, x]) if x.dim() > 0 and x.shape[0] == b else x
-        if isinstance(x, np.ndarray):
-            return np.concatenate([x, x]) if x.ndim > 0 and x.shape[0] == b else x
-        if isinstance(x, Mapping):
-            return type(x)({k: self._double(v, b) for k, v in x.items()})
-        if isinstance(x, list) and len(x) == b:
-            return x + x
-        if isinstance(x, tuple) and len(x) == b and not hasattr(x, "_fields"):
-            return x + x
-        return x
+    @staticmethod
+    def _double(x: Any, b: int) -> Any:
+        """``x`` with every batch of B in it (a tensor, an array, a list or tuple of B items)
+        stacked on itself; anything else (a scalar argument, a tensor of another batch) as it is."""
+
+        def batch_list(v: Any) -> bool:
+            return type(v) in (list, tuple) and len(v) == b
+
+        def double(_, v: Any) -> Any:
+            if batch_list(v) or (isinstance(v, torch.Tensor | np.ndarray) and v.ndim > 0 and v.shape[0] == b):
+                return _cat(v, v)
+            return v
+
+        return tree_map(double, x, is_leaf=batch_list)
 
     def _null_of(self, instruction: Any) -> Any:
         if type(instruction) is list and type(self.null) is str:  # the common case: a list of strings
@@ -438,12 +441,16 @@ class ResidualSteering:
             )
         return null_batch(self.null, torch.as_tensor(instruction))
 
-    @staticmethod
-    def _cat(cond: Any, null: Any) -> Any:
-        if type(cond) is list and type(null) is list:
-            return cond + null
-        if isinstance(cond, torch.Tensor):
-            return torch.cat([cond, null])
-        if isinstance(cond, np.ndarray):
-            return np.concatenate([cond, null])
-        return type(cond)(list(cond) + list(null)) if isinstance(cond, tuple) else list(cond) + list(null)
+
+def _cat(first: Any, second: Any) -> Any:
+    """Two batches as one: the rows of ``first``, then those of ``second`` (tensors, arrays, lists
+    or tuples; a namedtuple's fields are no batch)."""
+    if type(first) is list and type(second) is list:
+        return first + second
+    if isinstance(first, torch.Tensor):
+        return torch.cat([first, torch.as_tensor(second).to(first)])
+    if isinstance(first, np.ndarray):
+        return np.concatenate([first, second])
+    if isinstance(first, tuple) and not hasattr(first, "_fields"):
+        return type(first)(list(first) + list(second))
+    return list(first) + list(second)

@@ -4,10 +4,12 @@
 the start / stop interval and schedule of a sampler, the adaptive mode) and combines
 ``null + gamma * (cond - null)`` given either both outputs (:meth:`SteeringRule.combine`) or
 one output of batch 2B whose first B rows are cond and the rest null
-(:meth:`SteeringRule.combine_halves`). It works on tensors, nested dicts / tuples / lists of
-tensors, and torch distributions: a Normal or Independent(Normal) by its mean (pre-squash for a
+(:meth:`SteeringRule.combine_halves`). It works on torch tensors and numpy arrays alike, nested
+dicts / tuples / lists of them, and torch distributions (one walk over the structure,
+:mod:`~rss_gym.wrappers.output_tree`): a Normal or Independent(Normal) by its mean (pre-squash for a
 TransformedDistribution), keeping the conditional scale unless ``log_std`` asks to combine
-log-scales; a Categorical by its log-probabilities. Non-floating tensors are taken from cond.
+log-scales; a Categorical by its log-probabilities. Non-floating tensors are taken from cond;
+any other value raises a ``TypeError`` naming its type (nothing is passed through unsteered).
 
 Nothing here calls a policy: finding the instruction, building the null and running the two
 branches is the call adapters' job (``ResidualSteering`` for torch policies, ``SB3Steering``
@@ -20,12 +22,14 @@ tensor([5.])
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
 import torch
-from torch.distributions import Categorical, Distribution, Independent, Normal, TransformedDistribution
+
+from rss_gym.wrappers.output_tree import Path, first_floating, role, tree_map
 
 FORMULATIONS = ("null", "cond")
 SCHEDULES = ("constant", "linear_decay", "linear_rise")
@@ -258,99 +262,56 @@ class Combination:
             g = self.identity + (g - self.identity) * w
         return g
 
-    def _lin(self, c: torch.Tensor, n: torch.Tensor | None, b: int | None, categorical=False, rescale=None):
-        if b is not None:
-            c, n = _halves(c, b)
+    def _lin(self, c: torch.Tensor, n: torch.Tensor, categorical: bool = False, rescale: float | None = None):
         g = self.gamma if self._uniform else self._gamma_for(c, categorical)
         return linear(c, n, g, self.formulation, self.rescale if rescale is None else rescale)
 
     def _walk(self, c: Any, n: Any, b: int | None) -> Any:
-        if isinstance(c, torch.Tensor):
-            if c.is_floating_point():
-                return self._lin(c, n, b)
-            return c if b is None else _first(c, b)
-        if isinstance(c, Distribution):
-            return self._distribution(c, n, b)
-        if isinstance(c, Mapping):
-            return type(c)({k: self._walk(v, None if n is None else n[k], b) for k, v in c.items()})
-        if isinstance(c, tuple | list):
-            others = n if n is not None else [None] * len(c)
-            items = [self._walk(v, w, b) for v, w in zip(c, others, strict=True)]
-            if isinstance(c, list):
-                return items
-            return type(c)(*items) if hasattr(c, "_fields") else tuple(items)
-        if b is not None:
-            raise TypeError(f"cannot split an output of type {type(c).__name__}")
-        return c
+        """Combine every leaf: of ``c`` and ``n``, or of the two halves of ``c`` (batch 2B) when ``b``."""
+        if b is None:
+            return tree_map(lambda path, x, y: self._leaf(path, x, y), c, n)
+        return tree_map(lambda path, x: self._leaf(path, *_halves(x, b)), c)
 
-    def _distribution(self, c: Distribution, n: Distribution | None, b: int | None) -> Distribution:
-        if isinstance(c, Independent):
-            base = self._distribution(c.base_dist, None if n is None else n.base_dist, b)
-            k = c.reinterpreted_batch_ndims
-            if type(c) is Independent:
-                return rebuilt(c, base.batch_shape[: len(base.batch_shape) - k], base_dist=base)
-            return Independent(base, k, validate_args=False)
-        if isinstance(c, Normal):
-            loc = self._lin(c.loc, None if n is None else n.loc, b)
-            if self.log_std:
-                scale = self._lin(c.scale.log(), None if n is None else n.scale.log(), b, rescale=0.0).exp()
-            else:
-                scale = c.scale if b is None else _first(c.scale, b)
-            if type(c) is Normal:
-                return rebuilt(c, loc.shape, loc=loc, scale=scale)
-            return Normal(loc, scale, validate_args=False)
-        if isinstance(c, TransformedDistribution):
-            base = self._distribution(c.base_dist, None if n is None else n.base_dist, b)
-            return TransformedDistribution(base, c.transforms, validate_args=False)
-        if isinstance(c, Categorical):
-            logits = self._lin(c.logits, None if n is None else n.logits, b, categorical=True, rescale=0.0)
-            return Categorical(logits=logits, validate_args=False)
-        raise TypeError(
-            f"cannot steer a {type(c).__name__}; supported: Normal, Independent, Categorical, TransformedDistribution"
-        )
+    def _leaf(self, path: Path, c: Any, n: Any) -> Any:
+        """One leaf of the steered output: floating torch tensors and numpy arrays are combined (a
+        distribution's scale is kept from cond, or its log combined with ``log_std``; logits take a
+        per-dimension gamma over the action dimension), the rest taken from cond."""
+        if c is None and n is None:
+            return None
+        if isinstance(c, np.ndarray) and isinstance(n, np.ndarray):
+            if not np.issubdtype(c.dtype, np.floating):
+                return c
+            return self._leaf(path, torch.as_tensor(c), torch.as_tensor(n)).numpy()
+        if not (isinstance(c, torch.Tensor) and isinstance(n, torch.Tensor)):
+            raise TypeError(
+                f"cannot steer an output of type {type(c).__name__}"
+                + (f" (at {'/'.join(str(getattr(p, 'name', p)) for p in path)})" if path else "")
+                + f" against {type(n).__name__}; steering combines torch tensors and numpy arrays, mappings, lists "
+                "and tuples of them, and Normal, Independent, Categorical and TransformedDistribution"
+            )
+        if not c.is_floating_point():
+            return c
+        kind = role(path)
+        if kind == "scale":
+            return self._lin(c.log(), n.log(), rescale=0.0).exp() if self.log_std else c
+        if kind == "logits":
+            return self._lin(c, n, categorical=True, rescale=0.0)
+        return self._lin(c, n)
 
 
-def _halves(x: torch.Tensor, b: int) -> tuple[torch.Tensor, torch.Tensor]:
-    if x.dim() == 0 or x.shape[0] != 2 * b:
+def _halves(x: Any, b: int) -> tuple[Any, Any]:
+    """The first and last B rows of a leaf of batch 2B (torch or numpy)."""
+    if not isinstance(x, torch.Tensor | np.ndarray):
+        raise TypeError(f"cannot split an output of type {type(x).__name__} into its cond and null halves")
+    if x.ndim == 0 or x.shape[0] != 2 * b:
         raise TypeError(f"output of shape {tuple(x.shape)} has no batch of {2 * b}")
     return x[:b], x[b:]
 
 
-def _first(x: torch.Tensor, b: int) -> torch.Tensor:
-    return _halves(x, b)[0]
-
-
-def rebuilt(dist: Distribution, batch_shape: torch.Size, **params: Any) -> Distribution:
-    """A copy of a Normal or Independent with new parameters, without ``__init__``: built as
-    torch's own ``expand`` builds one, since ``__init__``'s broadcasting and argument checks cost
-    more than the steering arithmetic at batch 1. Only for those exact types, which hold nothing
-    but their parameters and shapes; the new parameters must already have matching shapes."""
-    new = object.__new__(type(dist))
-    new.__dict__.update(dist.__dict__)
-    new.__dict__.update(params)
-    new._batch_shape = batch_shape
-    new._validate_args = False
-    return new
-
-
 def first_tensor(x: Any) -> torch.Tensor | None:
-    """The first floating tensor in an output (a distribution's mean or logits)."""
-    if isinstance(x, torch.Tensor):
-        return x if x.is_floating_point() else None
-    if isinstance(x, Independent | TransformedDistribution):
-        return first_tensor(x.base_dist)
-    if isinstance(x, Normal):
-        return x.loc
-    if isinstance(x, Categorical):
-        return x.logits
-    if isinstance(x, Mapping):
-        x = list(x.values())
-    if isinstance(x, list | tuple):
-        for v in x:
-            t = first_tensor(v)
-            if t is not None:
-                return t
-    return None
+    """The first floating tensor in an output (a distribution's mean or logits; a numpy array as
+    a tensor sharing its memory)."""
+    return first_floating(x)
 
 
 def split_first(out: Any, b: int) -> tuple[torch.Tensor | None, torch.Tensor | None]:
@@ -382,33 +343,8 @@ def batch_size(x: Any) -> int | None:
 
 
 def split(out: Any, b: int) -> tuple[Any, Any]:
-    """Split a batched output of 2B rows into its first and second B rows.
+    """Split a batched output of 2B rows (torch or numpy leaves) into its first and second B rows.
 
     The halves of a distribution are rebuilt without argument validation: the whole was valid.
     """
-    if isinstance(out, torch.Tensor):
-        return _halves(out, b)
-    if isinstance(out, Independent):
-        c, n = split(out.base_dist, b)
-        k = out.reinterpreted_batch_ndims
-        return Independent(c, k, validate_args=False), Independent(n, k, validate_args=False)
-    if isinstance(out, TransformedDistribution):
-        c, n = split(out.base_dist, b)
-        t = out.transforms
-        return TransformedDistribution(c, t, validate_args=False), TransformedDistribution(n, t, validate_args=False)
-    if isinstance(out, Normal):
-        (lc, ln), (sc, sn) = split(out.loc, b), split(out.scale, b)
-        return Normal(lc, sc, validate_args=False), Normal(ln, sn, validate_args=False)
-    if isinstance(out, Categorical):
-        c, n = split(out.logits, b)
-        return Categorical(logits=c, validate_args=False), Categorical(logits=n, validate_args=False)
-    if isinstance(out, Mapping):
-        pairs = {k: split(v, b) for k, v in out.items()}
-        return type(out)({k: p[0] for k, p in pairs.items()}), type(out)({k: p[1] for k, p in pairs.items()})
-    if isinstance(out, tuple | list):
-        pairs = [split(v, b) for v in out]
-        first, second = [p[0] for p in pairs], [p[1] for p in pairs]
-        if hasattr(out, "_fields"):
-            return type(out)(*first), type(out)(*second)
-        return type(out)(first), type(out)(second)
-    raise TypeError(f"cannot split an output of type {type(out).__name__}")
+    return tree_map(lambda _, x: _halves(x, b)[0], out), tree_map(lambda _, x: _halves(x, b)[1], out)

@@ -36,7 +36,8 @@ from rss_gym.language import GrammarTeacher
 from rss_gym.policies import PolicyConfig, build_policy
 from rss_gym.tasks import tasks
 from rss_gym.wrappers import ResidualSteering
-from rss_gym.wrappers.steering_combine import first_tensor, rebuilt
+from rss_gym.wrappers.output_tree import rebuilt
+from rss_gym.wrappers.steering_combine import first_tensor
 
 STATE_DIM = 84
 IMAGE_SIZE = (128, 128)
