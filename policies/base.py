@@ -195,7 +195,7 @@ class LanguagePolicy(nn.Module):
         (``config.execute``, action_dim) chunk to execute before asking again (what the lockstep
         runner takes); else the action to execute now.
         """
-        batch, single = as_batch(obs, self.obs_keys)
+        batch, single = as_batch(obs, self.obs_keys, self.text_mean.device)
         output = (model or self)(batch, **call)
         out = (self.to_chunk(output) if chunk else self.to_action(output)).clamp(-1.0, 1.0).cpu().numpy()
         return out[0] if single else out
@@ -212,14 +212,17 @@ class LanguagePolicy(nn.Module):
         return bool(torch.equal(self.text([instruction])[0], self.text([self.null_instruction])[0]))
 
 
-def as_batch(obs: Mapping[str, Any], keys: Sequence[str]) -> tuple[dict[str, Any], bool]:
-    """Env observations as a policy batch: tensors with a batch dimension and a list of strings."""
+def as_batch(
+    obs: Mapping[str, Any], keys: Sequence[str], device: torch.device | str | None = None
+) -> tuple[dict[str, Any], bool]:
+    """Env observations as a policy batch: tensors (on ``device``) with a batch dimension and a
+    list of strings; and whether ``obs`` was one observation rather than a batch."""
     text = obs["instruction"]
     single = isinstance(text, str)
     batch: dict[str, Any] = {"instruction": [text] if single else list(text)}
     for k in keys:
         arr = np.asarray(obs[k])
-        batch[k] = torch.as_tensor(arr[None] if single else arr)
+        batch[k] = torch.as_tensor(arr[None] if single else arr, device=device)
         if k == "state":
             batch[k] = batch[k].float()
     return batch, single

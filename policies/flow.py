@@ -64,7 +64,8 @@ class FlowPolicy(LanguagePolicy):
         steps = steps or self.config.flow_steps
         b = len(obs["instruction"])
         shape = (b, self.config.horizon, self.config.action_dim)
-        x = noise if noise is not None else torch.randn(shape, generator=generator)
+        device = self.text_mean.device  # the noise is drawn where the policy runs
+        x = noise if noise is not None else torch.randn(shape, generator=generator, device=device)
         if velocity_fn is None:
             context = self.context(obs)  # once: it does not change between steps
 
@@ -73,7 +74,7 @@ class FlowPolicy(LanguagePolicy):
 
         dt = 1.0 / steps
         for i in range(steps):
-            t = torch.full((), i * dt)  # one time for the batch: velocity() expands it
+            t = torch.full((), i * dt, device=x.device)  # one time for the batch: velocity() expands it
             x = x + dt * velocity_fn(x, t, obs)
         return x
 

@@ -24,6 +24,7 @@ from rss_gym.demos import collect_demos
 from rss_gym.demos.lerobot import export_lerobot
 from rss_gym.demos.relabel import collect_relabelled
 from rss_gym.demos.rollout import DemoJob, run_demo, run_many
+from rss_gym.evaluation.env_source import env_source
 from rss_gym.evaluation.policy_source import load_actor, recorded_training
 from rss_gym.evaluation.results import EpisodeRow, read_rows
 from rss_gym.expert_success import expert_success, success_table
@@ -31,6 +32,7 @@ from rss_gym.language import PERTURBATIONS, SimilarityFilter, make_teacher
 from rss_gym.language import perturb as apply
 from rss_gym.language.registry import parse_spec
 from rss_gym.language.rewrite_sources import GRAMMAR, PACKAGED
+from rss_gym.policies.protocol import resolve_device
 from rss_gym.tasks import suite, suites, tasks
 from rss_gym.video import VideoWriter, caption
 
@@ -38,6 +40,20 @@ from rss_gym.video import VideoWriter, caption
 def _suites(value: str) -> list[str]:
     names = suites() if value == "all" else [v.strip() for v in value.split(",")]
     return [suite(n).name for n in names]  # validates each name
+
+
+def _envs(value: str) -> list[str]:
+    """``--env``'s envs by the names rows give them (each checked: it exists, it says its instruction)."""
+    names = suites() if value == "all" else [v.strip() for v in value.split(",") if v.strip()]
+    return [env_source(n).name for n in names]
+
+
+DEVICE = click.option(
+    "--device",
+    default="auto",
+    show_default=True,
+    help="where the policy runs: auto (CUDA when torch sees one, else the CPU), cpu, cuda or cuda:N",
+)
 
 
 class _Commands(click.Group):
@@ -397,8 +413,22 @@ def benchmark(preset, config_path, name, runs, resume, backend, address, workers
 
 
 @main.command("eval")
-@click.option("--policy", "source", required=True, help="checkpoint dir, sb3:FILE.zip, or module:function")
-@click.option("--suites", "suite_names", default="goal", show_default=True, help="comma-separated suites or 'all'")
+@click.option(
+    "--policy",
+    "source",
+    required=True,
+    help="checkpoint dir, sb3:FILE.zip, openpi://HOST:PORT, lerobot:DIR, or module:attr (the policy protocol)",
+)
+@click.option(
+    "--env",
+    "--suites",
+    "suite_names",
+    default="goal",
+    show_default=True,
+    help="comma-separated envs: Tabletop suites ('all': the four), Gymnasium ids such as "
+    "rss_gym/MetaWorldMT10Lang-v0, or module:factory for your own (its observation carries the instruction)",
+)
+@DEVICE
 @click.option(
     "--perturbations",
     default="Origin,Blank,M4,Simple",
@@ -447,6 +477,7 @@ def benchmark(preset, config_path, name, runs, resume, backend, address, workers
 def eval_(
     source,
     suite_names,
+    device,
     perturbations,
     gammas,
     episodes,
@@ -473,7 +504,7 @@ def eval_(
         source = str(Path(source.removeprefix("ckpt:")).resolve())
     run = EvalRun(
         source,
-        _suites(suite_names),
+        _envs(suite_names),
         perturbations,
         gammas,
         episodes,
@@ -485,7 +516,14 @@ def eval_(
         training=recorded_training(source),
     )
     summary, report = run_eval(
-        run, out, resume=resume, backend=backend, workers=workers, address=address, overwrite=overwrite
+        run,
+        out,
+        resume=resume,
+        backend=backend,
+        workers=workers,
+        address=address,
+        overwrite=overwrite,
+        device=str(resolve_device(device)),
     )
     rows = read_rows(Path(out) / "results.jsonl")
     for line in eval_summary(rows, summary):

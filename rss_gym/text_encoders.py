@@ -54,6 +54,10 @@ class HashingTextEncoder(nn.Module):
         self._emb_cache: dict[str, torch.Tensor] = {}  # embeddings change once training resumes
         return super().train(mode)
 
+    def _apply(self, fn, recurse: bool = True):
+        self._emb_cache = {}  # moved to another device or dtype: the cached embeddings are computed again there
+        return super()._apply(fn, recurse)
+
     def forward(self, texts: Sequence[str]) -> torch.Tensor:
         if self.training or torch.is_grad_enabled():
             return self._encode(texts)
@@ -74,7 +78,8 @@ class HashingTextEncoder(nn.Module):
         # Packed, so that a text's embedding never depends on what else is in the batch.
         packed = nn.utils.rnn.pack_padded_sequence(self.embed(batch), lengths, batch_first=True, enforce_sorted=False)
         hidden, _ = nn.utils.rnn.pad_packed_sequence(self.gru(packed)[0], batch_first=True)
-        mask = (torch.arange(hidden.shape[1])[None, :] < lengths[:, None]).unsqueeze(-1).float()
+        lengths = lengths.to(device)  # packing wants them on the CPU, the pooling where the weights are
+        mask = (torch.arange(hidden.shape[1], device=device)[None, :] < lengths[:, None]).unsqueeze(-1).float()
         pooled = (hidden * mask).sum(1) / lengths[:, None].float()
         return self.out(pooled)
 
@@ -117,10 +122,15 @@ class MiniLMEncoder(nn.Module):
     @torch.autocast("cpu", enabled=False)  # cached: always full precision, whatever the caller's autocast
     def _encode_new(self, texts: list[str]) -> torch.Tensor:
         batch = self.tokenizer(texts, padding=True, truncation=True, max_length=self.max_length, return_tensors="pt")
+        batch = {k: v.to(self.model.device) for k, v in batch.items()}
         hidden = self.model(**batch).last_hidden_state
         mask = batch["attention_mask"].unsqueeze(-1).to(hidden.dtype)
         pooled = (hidden * mask).sum(1) / mask.sum(1).clamp(min=1e-9)  # mean pooling, as sentence-transformers
         return torch.nn.functional.normalize(pooled, dim=-1)
+
+    def _apply(self, fn, recurse: bool = True):
+        self._cache = {}  # moved to another device or dtype: the cached embeddings are computed again there
+        return super()._apply(fn, recurse)
 
     def forward(self, texts: Sequence[str]) -> torch.Tensor:
         """(len(texts), 384) float32 embeddings."""
@@ -129,7 +139,7 @@ class MiniLMEncoder(nn.Module):
             if t not in self._cache:  # alone: batched, the last bits would depend on the other texts
                 self._cache[t] = self._encode_new([t])[0]
         if not texts:
-            return torch.zeros(0, self.dim)
+            return torch.zeros(0, self.dim, device=self.model.device)
         return torch.stack([self._cache[t] for t in texts])
 
     def encode_numpy(self, texts: Sequence[str]) -> np.ndarray:

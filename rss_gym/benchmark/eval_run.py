@@ -11,19 +11,20 @@ from typing import Any
 
 from rss_gym.benchmark.report import write_report
 from rss_gym.benchmark.run_files import atomic_json, versions
+from rss_gym.evaluation.env_source import env_source
 from rss_gym.evaluation.execution import execute
 from rss_gym.evaluation.labels import OBFUSCATED_LABELS, rewrite_spec
 from rss_gym.evaluation.policy_source import load_actor
 from rss_gym.evaluation.results import ResultsLog
 from rss_gym.evaluation.units import Unit, cell_episodes, chunked, rewrite_tables, with_tables
 from rss_gym.language.rewrite_sources import GRAMMAR
-from rss_gym.tasks import suite as get_suite
 
 
 @dataclass(frozen=True)
 class EvalRun:
     """What ``rss-gym eval`` runs: a policy ``source`` (see ``policy_source``) on every task of
-    ``suites``, ``episodes_per_task`` fixed initial states per cell of ``labels`` x ``gammas``.
+    ``suites`` (envs: Tabletop suites, Gymnasium ids or ``module:factory``, see ``env_source``),
+    ``episodes_per_task`` fixed initial states per cell of ``labels`` x ``gammas``.
 
     ``rewrites`` = (name, definition) of a rewrite source (see ``rewrite_sources``): R0-R4 and
     Multi then come from it rather than from the grammar. ``guard``: the steered gammas run guarded
@@ -56,7 +57,7 @@ class EvalRun:
         main = steered[0] if steered else None
         units = []
         for s_name in self.suites:
-            s = get_suite(s_name)
+            s = env_source(s_name)
             for g in self.gammas:
                 guard = self.guard if g != 1.0 else None  # the unsteered cells have no steering to guard
                 eps, experiments = [], {}
@@ -196,13 +197,14 @@ def run_eval(
     address: str | None = None,
     progress: bool = True,
     overwrite: bool = False,
+    device: str | None = None,
 ) -> tuple[dict[str, Any], Path]:
     """Run ``run`` into ``run_dir``; returns the executor's summary (with ``seconds``, the elapsed
-    time of this session's episodes) and the report's path.
+    time of this session's episodes) and the report's path. ``device``: where the policy runs.
 
     The policy is loaded and the directory checked first (see :func:`prepare_eval_dir`), so a bad
     source, a bad rewrite table or a resume with other arguments fails before any file changes."""
-    load_actor(run.source)
+    load_actor(run.source, device)
     units = run.units()  # a bad rewrite table fails here, before any file is written
     run_dir = Path(run_dir)
     meta = prepare_eval_dir(run, run_dir, resume, overwrite)
@@ -211,7 +213,9 @@ def run_eval(
     run_dir.mkdir(parents=True, exist_ok=True)
     atomic_json(run_dir / "run.json", meta)
     with ResultsLog(run_dir / "results.jsonl") as log:
-        summary = execute(units, log, backend=backend, workers=workers, address=address, progress=progress)
+        summary = execute(
+            units, log, backend=backend, workers=workers, address=address, progress=progress, device=device
+        )
     # the elapsed time of the evaluation (of every session of a resumed run), not a sum over episodes
     atomic_json(timings_path, {"eval": earlier + summary["seconds"]})
     return summary, write_report(run_dir)

@@ -26,6 +26,11 @@ class ComposedEnv(gym.Env):
         """The current episode's instruction, as a string."""
         return self.chain.get_wrapper_attr("task_description")
 
+    @property
+    def task_names(self) -> list[str]:
+        """The tasks ``reset(options={"task": i})`` chooses from."""
+        return self.chain.get_wrapper_attr("task_names")
+
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         return self.chain.reset(seed=seed, options=options)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import time
 import zlib
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
@@ -21,28 +21,30 @@ from typing import Any
 import torch
 from tqdm import tqdm
 
+from rss_gym.evaluation.env_source import EnvFactory, env_source, register_env_factory
 from rss_gym.evaluation.labels import PERTURBATION_LABELS
-from rss_gym.evaluation.policy_source import load_actor
+from rss_gym.evaluation.policy_source import Actor, load_actor
 from rss_gym.evaluation.results import EpisodeRow, ResultsLog
 from rss_gym.evaluation.rollouts import ActFn, EnvPool, EpisodeResult, run_episodes
 from rss_gym.evaluation.units import PolicyEpisode, Unit, cell_episodes, chunked
 from rss_gym.language.registry import format_spec, parse_spec
-from rss_gym.tasks import suite as get_suite
 
 BACKENDS = ("local", "ray")
 _worker: dict[str, Any] = {"actors": {}, "pools": {}}  # pools by (obs_mode, image_size)
 
 
-def run_unit(unit: Unit, act: ActFn | None = None, pool: EnvPool | None = None) -> list[EpisodeRow]:
+def run_unit(
+    unit: Unit, act: ActFn | None = None, pool: EnvPool | None = None, device: str | None = None
+) -> list[EpisodeRow]:
     """Run one unit's episodes (one torch thread, seeded by the unit's id) and return their rows.
 
-    Without ``act`` the policy is ``unit.source``, loaded once per process and steered at
-    ``unit.gamma``; with it, ``act`` runs as it is (``evaluate()``'s in-process policy).
+    Without ``act`` the policy is ``unit.source``, loaded once per process (on ``device``) and
+    steered at ``unit.gamma``; with it, ``act`` runs as it is (``evaluate()``'s in-process policy).
     """
     if act is None:
-        if unit.source not in _worker["actors"]:
-            _worker["actors"][unit.source] = load_actor(unit.source)
-        actor = _worker["actors"][unit.source]
+        if (unit.source, device) not in _worker["actors"]:
+            _worker["actors"][unit.source, device] = load_actor(unit.source, device)
+        actor = _worker["actors"][unit.source, device]
         act = actor.lockstep_fn(unit.gamma, unit.flow_steps, unit.guard)
         if actor.observation not in _worker["pools"]:  # (obs_mode, image_size)
             _worker["pools"][actor.observation] = EnvPool(*actor.observation)
@@ -95,8 +97,8 @@ def episode_row(unit: Unit, ep: PolicyEpisode, r: EpisodeResult) -> EpisodeRow:
 
 
 def evaluate(
-    act: ActFn,
-    suite: str,
+    policy: Callable[..., Any],
+    env: str | EnvFactory = "goal",
     tasks: Sequence[int] | None = None,
     episodes_per_task: int = 10,
     perturbation: str = "origin",
@@ -107,27 +109,37 @@ def evaluate(
     image_size: int = 128,
     name: str = "policy",
     progress: bool = False,
+    gamma: float = 1.0,
+    device: str | torch.device | None = None,
 ) -> list[EpisodeRow]:
-    """Run ``act`` (batched observations -> (N, action_dim) actions) on the fixed initial states
-    0..episodes_per_task-1 of ``tasks`` (default: all) under ``perturbation``; one row per episode.
+    """Run ``policy`` on initial states 0..episodes_per_task-1 of ``tasks`` (default: all) of
+    ``env`` under ``perturbation``; one row per episode.
+
+    ``policy`` follows the policy protocol (:mod:`rss_gym.policies.protocol`): an rss-gym policy,
+    a torch module or any callable on a batch of observations, returning actions or chunks (torch
+    or numpy); it is steered by RAS at ``gamma`` (1: not steered), on ``device`` if given. ``env``
+    is a Tabletop suite (``"goal"``), any Gymnasium id whose observation carries the instruction
+    (``"rss_gym/MetaWorldMT10Lang-v0"``), or a callable of no arguments returning such an env
+    (e.g. your env wrapped in ``LanguageConditioned``).
 
     The episodes are made and run as ``rss-gym eval`` and the benchmark make and run theirs (one
     seed per episode from its full spec, :func:`run_unit` on lockstep batches of ``num_envs``), so
-    an episode here gives the row it gives there. ``act`` runs as it is: steer it yourself, e.g.
-    with ``ResidualSteering``. ``name`` is the policy's name in the rows' keys; ``progress``
-    shows a bar of the episodes done. If the policy or an env raised in any episode, it raises
-    ``RuntimeError`` with the first error once all have run (``rss-gym eval`` and the benchmark
-    record such errors in the rows instead, and the report counts them).
+    an episode here gives the row it gives there. ``name`` is the policy's name in the rows' keys;
+    ``progress`` shows a bar of the episodes done. If the policy or an env raised in any episode,
+    it raises ``RuntimeError`` with the first error once all have run (``rss-gym eval`` and the
+    benchmark record such errors in the rows instead, and the report counts them).
     """
-    s = get_suite(suite)
+    source = env_source(env if isinstance(env, str) else register_env_factory(env))
     spec = format_spec(perturbation, perturbation_params or {})
     label = next((k for k, v in PERTURBATION_LABELS.items() if v == spec), spec)
     tasks = None if tasks is None else list(tasks)
-    episodes = cell_episodes(s.name, label, spec, name, 1.0, episodes_per_task, seed, tasks)
+    g = float(gamma)
+    episodes = cell_episodes(source.name, label, spec, name, g, episodes_per_task, seed, tasks)
     units = chunked(
-        f"{s.name}/{name}/gamma1", episodes, {e.key: () for e in episodes}, num_envs, source="", policy=name, training="base",
-        head="", adapt_steps=None, gamma=1.0, flow_steps=None,
+        f"{source.name}/{name}/gamma{g:g}", episodes, {e.key: () for e in episodes}, num_envs, source="", policy=name,
+        training="base", head="", adapt_steps=None, gamma=g, flow_steps=None,
     )  # fmt: skip
+    act = Actor(policy, device).lockstep_fn(g)
     pool = EnvPool(obs_mode, image_size)
     rows: list[EpisodeRow] = []
     try:
@@ -157,8 +169,10 @@ def execute(
     address: str | None = None,
     retries: int = 3,
     progress: bool = True,
+    device: str | None = None,
 ) -> dict[str, Any]:
-    """Run every unit with an episode missing from ``log``; returns counts and wall time."""
+    """Run every unit with an episode missing from ``log`` (its policy on ``device``: a torch
+    device name, default the CPU); returns counts and wall time."""
     if backend not in BACKENDS:
         raise ValueError(f"unknown backend {backend!r}; valid backends: {list(BACKENDS)}")
     todo = pending_units(units, log.keys)
@@ -172,17 +186,17 @@ def execute(
         bar.update(len(rows))
 
     if backend == "ray":
-        _run_ray(todo, record, address, retries)
+        _run_ray(todo, record, address, retries, device)
     elif (workers or os.cpu_count() or 1) == 1 or len(todo) <= 1:
         try:
             for unit in todo:
-                record(run_unit(unit))
+                record(run_unit(unit, device=device))
         finally:  # in this process: close the envs (their renderers) rather than leave them to exit
             for pool in _worker["pools"].values():
                 pool.close()
             _worker["pools"].clear()
     else:
-        _run_processes(todo, record, workers or os.cpu_count() or 1, retries)
+        _run_processes(todo, record, workers or os.cpu_count() or 1, retries, device)
     bar.close()
     return {"units": len(todo), "episodes": len(log.keys) - before, "seconds": time.perf_counter() - start}
 
@@ -200,7 +214,7 @@ def exit_with_parent(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def _run_processes(todo: list[Unit], record, workers: int, retries: int) -> None:
+def _run_processes(todo: list[Unit], record, workers: int, retries: int, device: str | None) -> None:
     import multiprocessing as mp
 
     left = list(todo)
@@ -208,7 +222,7 @@ def _run_processes(todo: list[Unit], record, workers: int, retries: int) -> None
     while left:
         ctx = mp.get_context("spawn")
         with ProcessPoolExecutor(workers, mp_context=ctx, initializer=exit_with_parent, initargs=(os.getpid(),)) as ex:
-            futures = {ex.submit(run_unit, u): u for u in left}
+            futures = {ex.submit(run_unit, u, None, None, device): u for u in left}
             left = []
             while futures:
                 done, _ = wait(futures, return_when=FIRST_COMPLETED)
@@ -223,16 +237,18 @@ def _run_processes(todo: list[Unit], record, workers: int, retries: int) -> None
                         left.append(unit)
 
 
-def _run_ray(todo: list[Unit], record, address: str | None, retries: int) -> None:
+def _run_ray(todo: list[Unit], record, address: str | None, retries: int, device: str | None) -> None:
     try:
         import ray
     except ImportError as e:
         raise ImportError("--backend ray needs Ray: pip install 'rss-gym[ray]'") from e
     if not ray.is_initialized():
+        from rss_gym.evaluation.ray_cluster import connect
+
         env = {k: v for k, v in os.environ.items() if k in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
-        ray.init(address=address, log_to_driver=False, runtime_env={"env_vars": env} if env else None)
+        connect(address, log_to_driver=False, runtime_env={"env_vars": env} if env else None)
     remote = ray.remote(num_cpus=1, max_retries=retries)(run_unit)  # a dead worker's unit is retried
-    pending = {remote.remote(u): u for u in todo}
+    pending = {remote.remote(u, None, None, device): u for u in todo}
     while pending:
         done, _ = ray.wait(list(pending), num_returns=1)
         unit = pending.pop(done[0])

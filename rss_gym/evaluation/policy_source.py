@@ -3,67 +3,68 @@
 - ``ckpt:DIR`` (or just ``DIR``): a policy saved by ``rss_gym.policies.save_policy``;
 - ``sb3:FILE.zip``: a stable-baselines3 model trained on ``InstructionEncoding`` observations
   (the algorithm is read from the file; steering through ``ResidualSteering(model)``);
-- ``module:attr``: an ``nn.Module`` (or any callable) taking ``{"state": tensor, "instruction":
-  [str]}`` and returning (B, action_dim) actions or a torch distribution, or a function of no
-  arguments that returns one. It is steered with ``ResidualSteering`` as is.
+- ``openpi://HOST:PORT``: a policy served by openpi's websocket policy server
+  (:mod:`rss_gym.policies.adapters.openpi`);
+- ``lerobot:DIR``: a LeRobot pretrained-policy folder (:mod:`rss_gym.policies.adapters.lerobot`);
+- ``module:attr``: any policy following :mod:`rss_gym.policies.protocol` (an ``nn.Module`` or any
+  callable), or a function of no arguments that returns one. It is steered with
+  ``ResidualSteering`` as is.
 """
 
 from __future__ import annotations
 
-import importlib
 import inspect
 import json
-import os
-import sys
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import stable_baselines3
 import torch
+from torch.distributions import Categorical, Distribution, Independent, TransformedDistribution
 
+from rss_gym.evaluation.module_attr import import_attr
 from rss_gym.evaluation.rollouts import ActFn
 from rss_gym.policies import load_policy
-from rss_gym.policies.base import as_batch
+from rss_gym.policies.adapters.openpi import parse_openpi_source
+from rss_gym.policies.protocol import policy_device, policy_inputs
 from rss_gym.wrappers import ResidualSteering
 from rss_gym.wrappers.sb3 import InstructionEncoder
 
 SB3_ALGOS = ("a2c", "ddpg", "dqn", "ppo", "sac", "td3")
 
 
-def load_actor(source: str) -> Actor:
-    """The policy that ``source`` names (see the module docstring), ready to act."""
+def load_actor(source: str, device: str | torch.device | None = None) -> Actor:
+    """The policy that ``source`` names (see the module docstring), ready to act on ``device``
+    (default: where it is, the CPU for a checkpoint)."""
     if source.startswith("sb3:"):
-        return SB3Actor(source[4:])
+        return SB3Actor(source[4:], device)
+    if source.startswith("openpi://"):
+        return Actor(parse_openpi_source(source))
+    if source.startswith("lerobot:"):
+        from rss_gym.policies.adapters.lerobot import LeRobotPolicy
+
+        return Actor(LeRobotPolicy(source.removeprefix("lerobot:"), device=device))
     path = source[5:] if source.startswith("ckpt:") else source
     if Path(path).is_dir():
         if not (Path(path) / "config.json").exists():
             raise ValueError(f"{path} is no rss-gym checkpoint (no config.json)")
-        return Actor(load_policy(path))
+        return Actor(load_policy(path), device)
     if source.startswith("ckpt:"):
         raise FileNotFoundError(f"no checkpoint directory {path}")
-    module, sep, attr = source.partition(":")
-    if not sep or not attr:
+    if ":" not in source:
         raise ValueError(
-            f"unknown policy source {source!r}; give a checkpoint directory, sb3:FILE.zip or module:function"
+            f"unknown policy source {source!r}; give a checkpoint directory, sb3:FILE.zip, openpi://HOST:PORT, "
+            "lerobot:DIR or module:attr"
         )
-    _import_from_current_folder()
-    try:
-        obj = getattr(importlib.import_module(module), attr)
-    except ImportError as e:
-        raise ValueError(
-            f"cannot import {module!r} for the policy {source!r}: {e} (looked in the current folder "
-            f"{os.getcwd()} and on sys.path; put the module there or on PYTHONPATH)"
-        ) from None
-    except AttributeError:
-        raise ValueError(f"module {module!r} has no {attr!r} (the policy {source!r})") from None
+    obj = import_attr(source, "policy")
     if not isinstance(obj, torch.nn.Module) and callable(obj) and _takes_no_arguments(obj):
         obj = obj()  # a factory
     if not callable(obj):
         raise TypeError(f"{source} is a {type(obj).__name__}, not a policy")
-    return Actor(obj)
+    return Actor(obj, device)
 
 
 def recorded_training(source: str) -> str:
@@ -77,14 +78,6 @@ def recorded_training(source: str) -> str:
     return "mcsi" if (train.get("mcsi_k") or 0) > 0 else "base"
 
 
-def _import_from_current_folder() -> None:
-    """Let ``module:function`` name a module of the current folder, as ``python -m`` does (a
-    console script such as ``rss-gym`` puts only its own folder on ``sys.path``)."""
-    cwd = os.getcwd()
-    if cwd not in sys.path and "" not in sys.path:
-        sys.path.insert(0, cwd)
-
-
 def _takes_no_arguments(fn: Callable) -> bool:
     try:
         params = inspect.signature(fn).parameters.values()
@@ -93,14 +86,51 @@ def _takes_no_arguments(fn: Callable) -> bool:
     return all(p.default is not p.empty or p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD) for p in params)
 
 
-class Actor:
-    """A torch policy as batched act functions (numpy actions in [-1, 1]), optionally steered."""
+def executed(out: Any) -> Any:
+    """What the env executes of a policy's answer: a mapping's ``"actions"``; a distribution's
+    mean (a Categorical's most likely value, a squashed distribution's squashed base)."""
+    if isinstance(out, Mapping):
+        if "actions" not in out:
+            raise ValueError(f"the policy answered a mapping without an 'actions' entry (it has {sorted(out)})")
+        out = out["actions"]
+    if isinstance(out, TransformedDistribution):
+        x = executed(out.base_dist)
+        for transform in out.transforms:
+            x = transform(x)
+        return x
+    if isinstance(out, Distribution):
+        base = out.base_dist if isinstance(out, Independent) else out
+        return out.mode if isinstance(base, Categorical) else out.mean
+    return out
 
-    def __init__(self, policy: Callable):
+
+def as_actions(out: Any, n: int) -> np.ndarray:
+    """A policy's answer for ``n`` rows as the float32 numpy actions ((n, A) or (n, k, A)) in [-1, 1]."""
+    out = executed(out)
+    if isinstance(out, torch.Tensor):
+        out = out.detach().cpu().numpy()
+    actions = np.asarray(out, dtype=np.float32)
+    if actions.ndim not in (2, 3) or actions.shape[0] != n:
+        raise ValueError(
+            f"the policy answered actions of shape {actions.shape} for a batch of {n}; expected (N, action_dim) "
+            "or (N, k, action_dim) chunks"
+        )
+    return np.clip(actions, -1.0, 1.0)
+
+
+class Actor:
+    """A policy following the protocol (:mod:`rss_gym.policies.protocol`) as batched act functions
+    (numpy actions in [-1, 1]), optionally steered. ``device`` moves an ``nn.Module`` there."""
+
+    def __init__(self, policy: Callable, device: str | torch.device | None = None):
         self.policy = policy
         self._null_reads: dict[str, bool] = {}
         if isinstance(policy, torch.nn.Module):
+            if device is not None:
+                policy.to(device)
             policy.eval()
+        self.device = policy_device(policy)
+        self.inputs = policy_inputs(policy)
 
     @property
     def observation(self) -> tuple[str, int | tuple[int, int]]:
@@ -118,11 +148,37 @@ class Actor:
 
     def lockstep_fn(self, gamma: float = 1.0, flow_steps: int | None = None, guard: float | None = None) -> ActFn:
         """What the lockstep runner takes: batched observations -> (actions, measures). The actions
-        are an rss-gym policy's chunks of ``config.execute`` actions (any other policy's single
-        actions); the measures say per episode of the batch whether its instruction reads as the
-        policy's null (``null_input``) and, when steered, the instruction's share of the output
-        (``instruction_share``, see ``ResidualSteering.share``)."""
+        are an rss-gym policy's chunks of ``config.execute`` actions (any other policy's actions or
+        chunks as it answers them); the measures say per episode of the batch whether its
+        instruction reads as the policy's null (``null_input``) and, when steered, the
+        instruction's share of the output (``instruction_share``, see ``ResidualSteering.share``).
+        It has the policy's ``reset(slot)``, if any, for the runner to call."""
         return self._fn(gamma, flow_steps, guard, lockstep=True)
+
+    def batch(self, obs: Mapping[str, Any]) -> dict[str, Any]:
+        """The runner's numpy batch as the policy takes it: the keys it declares (``obs_keys``; all
+        by default) with ``"instruction"`` and ``"slot"``, as numpy arrays or as torch tensors on
+        its device (floating ones as float32)."""
+        declared = getattr(self.policy, "obs_keys", None)
+        if declared is not None:
+            missing = [k for k in declared if k not in obs]
+            if missing:
+                raise ValueError(
+                    f"the policy reads {missing}, which the env's observation lacks (it has {sorted(obs)}); "
+                    "choose an env (or obs mode) that gives them"
+                )
+        keys = [k for k in obs if k == "instruction" or k == "slot" or declared is None or k in declared]
+        if self.inputs == "numpy":
+            return {k: obs[k] for k in keys}
+        out: dict[str, Any] = {}
+        for k in keys:
+            v = obs[k]
+            if k == "instruction":
+                out[k] = list(v)
+                continue
+            t = torch.as_tensor(np.asarray(v))
+            out[k] = (t.float() if t.is_floating_point() else t).to(self.device)
+        return out
 
     def _fn(self, gamma: float, flow_steps: int | None, guard: float | None, lockstep: bool) -> ActFn:
         p = self.policy
@@ -142,16 +198,20 @@ class Actor:
                 measures["instruction_share"] = share.cpu().numpy()
             return actions, measures
 
-        if hasattr(p, "act") and hasattr(p, "obs_keys"):  # an rss-gym LanguagePolicy
-            return lambda batch: answer(batch, p.act(batch, model=model, chunk=lockstep, **call))
+        if hasattr(p, "act") and hasattr(p, "obs_keys") and hasattr(p, "to_chunk"):  # an rss-gym LanguagePolicy
 
-        @torch.no_grad()
-        def act(batch: dict[str, Any]) -> Any:
-            out = model(as_batch(batch, [k for k in batch if k != "instruction"])[0], **call)
-            if isinstance(out, torch.distributions.Distribution):
-                out = out.mean
-            return answer(batch, torch.as_tensor(out).clamp(-1.0, 1.0).cpu().numpy())
+            def act(batch: dict[str, Any]) -> Any:
+                return answer(batch, p.act(batch, model=model, chunk=lockstep, **call))
 
+        else:
+
+            @torch.no_grad()
+            def act(batch: dict[str, Any]) -> Any:
+                return answer(batch, as_actions(model(self.batch(batch), **call), len(batch["instruction"])))
+
+        reset = getattr(p, "reset", None)
+        if callable(reset):
+            act.reset = reset  # type: ignore[attr-defined]
         return act
 
     def reads_as_null(self, instruction: str) -> bool:
@@ -168,7 +228,7 @@ class Actor:
 class SB3Actor(Actor):
     """A stable-baselines3 model: instructions encoded as its observation space says."""
 
-    def __init__(self, path: str):
+    def __init__(self, path: str, device: str | torch.device | None = None):
         if not Path(path).is_file() and Path(path + ".zip").is_file():
             path += ".zip"  # as stable-baselines3's load
         if not Path(path).is_file():
@@ -181,7 +241,7 @@ class SB3Actor(Actor):
             data = json.loads(z.read("data"))
         module = data.get("policy_class", {}).get("__module__", "")
         algo = next((a for a in SB3_ALGOS if f".{a}." in module), "ppo")  # common.policies: PPO / A2C
-        self.model = getattr(stable_baselines3, algo.upper()).load(path, device="cpu")
+        self.model = getattr(stable_baselines3, algo.upper()).load(path, device=device or "cpu")
         space = self.model.observation_space
         if "instruction" not in getattr(space, "spaces", {}):
             raise ValueError(f"{path}: the model's observations have no 'instruction' entry: {space}")

@@ -15,12 +15,13 @@ import gymnasium as gym
 import numpy as np
 from tqdm import tqdm
 
-from rss_gym.tasks import suite as get_suite
+from rss_gym.evaluation.env_source import env_source
 from rss_gym.wrappers import InstructionNoise
 
-#: A batch of observations (``{"instruction": [str], "state": (N, d), ...}``) -> (N, action_dim)
-#: actions, or (N, k, action_dim) chunks executed open loop (the policy is asked again for an env
-#: when its chunk is spent), optionally with per-episode measures: ``(actions, {name: (N,) values})``.
+#: A batch of observations (``{"instruction": [str], "state": (N, d), ..., "slot": (N,)}``, numpy)
+#: -> (N, action_dim) actions, or (N, k, action_dim) chunks executed open loop (the policy is asked
+#: again for an env when its chunk is spent), optionally with per-episode measures: ``(actions,
+#: {name: (N,) values})``. An ActFn with ``reset(slot)`` is told each episode's start.
 ActFn = Callable[[dict[str, Any]], Any]
 
 
@@ -31,11 +32,11 @@ class Episode:
     Make it with :func:`episode`, which seeds it from what it is.
     """
 
-    suite: str
+    suite: str  # the env's name (rollouts.env_source): a Tabletop suite, a Gymnasium id, module:factory
     task: int
     init_state: int
     perturbation: str = "origin"  # a perturbation or composition, e.g. "mask:p=0.2"
-    seed: int = 0  # seeds the perturbation's draws (and the env's reset)
+    seed: int = 0  # seeds the perturbation's draws (and a Tabletop env's reset)
 
 
 @dataclass(frozen=True)
@@ -57,29 +58,31 @@ class EpisodeResult:
 
 
 def episode(suite: str, task: int, init_state: int, perturbation: str = "origin", seed: int = 0) -> Episode:
-    """The episode of ``task``'s initial state ``init_state`` under ``perturbation`` (its full spec,
+    """The episode of ``task``'s initial state ``init_state`` of the env ``suite`` (any name
+    :func:`~rss_gym.evaluation.env_source.env_source` takes) under ``perturbation`` (its full spec,
     parameters included) in the run seeded ``seed``. Its own seed is a function of all of these,
     not of when or where it runs: ``evaluate()``, ``rss-gym eval`` and the benchmark all make their
     episodes here, so the same episode is the same in each."""
-    name = get_suite(suite).name
+    name = env_source(suite).name
     key = f"{name}/{task}/{init_state}/{perturbation}/{seed}"
     return Episode(name, task, init_state, perturbation, zlib.crc32(key.encode()))
 
 
 class EnvPool:
-    """Envs of each suite, made once and reused across batches (making one costs ~35 ms)."""
+    """Envs of each env name, made once and reused across batches (making one costs ~35 ms)."""
 
     def __init__(self, obs_mode: str = "state", image_size: int | tuple[int, int] = 128):
         self.obs_mode, self.image_size, self._free, self._all = obs_mode, image_size, {}, []
 
-    def take(self, suite: str, perturbation: str, rewrites: dict | None = None) -> gym.Env:
+    def take(self, suite: str, perturbation: str, rewrites: dict | None = None, seed: int | None = None) -> gym.Env:
+        """An env of ``suite`` under ``perturbation`` (its ``InstructionNoise`` seeded ``seed``)."""
         free = self._free.setdefault(suite, [])
         if free:
             base = free.pop()
         else:
-            base = gym.make(get_suite(suite).env_id, obs_mode=self.obs_mode, image_size=self.image_size)
+            base = env_source(suite).make(self.obs_mode, self.image_size)
             self._all.append(base)
-        return InstructionNoise(base, perturbation, rewrites=rewrites)
+        return InstructionNoise(base, perturbation, seed=seed, rewrites=rewrites)
 
     def give_back(self, suite: str, env: gym.Env) -> None:
         self._free.setdefault(suite, []).append(env.env)
@@ -108,7 +111,9 @@ def run_episodes(
 ) -> list[EpisodeResult]:
     """Run ``act`` (a batch of observations -> (N, action_dim) actions) on ``specs``, in order.
 
-    ``num_envs`` episodes run in lockstep, one policy call per step for all of them. An ``act``
+    ``num_envs`` episodes run in lockstep, one policy call per step for all of them; the batch's
+    ``"slot"`` names each row's env slot, and an ``act`` with ``reset(slot)`` is told when a slot
+    starts an episode (after the env's reset; an error there ends that episode). An ``act``
     that answers (N, k, action_dim) chunks is asked, each step, only for the envs whose chunk is
     spent; one that answers ``(actions, measures)`` (measures: name -> (N,) values, e.g. the
     steering's instruction share) gets each measure's mean over an episode's calls recorded in
@@ -121,6 +126,7 @@ def run_episodes(
     """
     own_pool = pool is None
     pool = pool or EnvPool()
+    reset = getattr(act, "reset", None)
     queue = list(enumerate(specs))
     slots: list[dict | None] = [None] * min(num_envs, len(queue))
     results: list[EpisodeResult | None] = [None] * len(specs)
@@ -155,11 +161,14 @@ def run_episodes(
     def start(i: int) -> None:
         while queue:
             index, spec = queue.pop(0)
-            env = pool.take(spec.suite, spec.perturbation, rewrites)
+            seed, options, noise_seed = env_source(spec.suite).reset_args(spec.task, spec.init_state, spec.seed)
+            env = pool.take(spec.suite, spec.perturbation, rewrites, noise_seed)
             slots[i] = {"index": index, "spec": spec, "env": env, "steps": 0, "t0": time.perf_counter(), "info": {}}
             slots[i].update(digest=hashlib.sha256(), queue=[], measures={})
             try:
-                obs, info = env.reset(seed=spec.seed, options={"task": spec.task, "init_state": spec.init_state})
+                obs, info = env.reset(seed=seed, options=options)
+                if reset is not None:
+                    reset(i)
             except Exception as e:  # noqa: BLE001 - recorded in the episode's row
                 finish(i, False, "", _error(e))
                 continue
@@ -176,6 +185,7 @@ def run_episodes(
             for key in first:
                 if key != "instruction":
                     batch[key] = np.stack([slots[i]["obs"][key] for i in asking])
+            batch["slot"] = np.array(asking)
             try:
                 out = act(batch)
                 measures = {}

@@ -13,12 +13,11 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+from rss_gym.evaluation.env_source import env_source
 from rss_gym.evaluation.labels import method_label
 from rss_gym.evaluation.rollouts import Episode, episode
 from rss_gym.language.registry import parse_spec
 from rss_gym.language.rewrite_sources import GRAMMAR, rewrite_source, rewrite_table
-from rss_gym.tasks import suite as get_suite
-from rss_gym.tasks import tasks as get_tasks
 
 
 @dataclass(frozen=True)
@@ -75,11 +74,14 @@ def cell_episodes(
     guard: float | None = None,
 ) -> list[PolicyEpisode]:
     """The episodes of one table cell, in order: initial states 0..episodes_per_task-1 of every task
-    of ``suite`` (or of ``tasks``) under the perturbation ``spec``, run by ``policy`` at ``gamma``."""
-    s = get_suite(suite)
-    task_ids = [t.index for t in get_tasks(s.name)] if tasks is None else tasks
+    of the env ``suite`` (or of ``tasks``) under the perturbation ``spec``, run by ``policy`` at ``gamma``."""
+    source = env_source(suite)
+    task_ids = list(range(len(source.tasks))) if tasks is None else tasks
+    bad = [t for t in task_ids if not 0 <= t < len(source.tasks)]
+    if bad:
+        raise ValueError(f"no task {bad[0]} in {source.name!r}; valid tasks: 0..{len(source.tasks) - 1}")
     return [
-        PolicyEpisode(episode(s.name, t, k, spec, seed), label, policy, gamma, flow_steps, guard)
+        PolicyEpisode(episode(source.name, t, k, spec, seed), label, policy, gamma, flow_steps, guard)
         for t in task_ids
         for k in range(episodes_per_task)
     ]
@@ -118,9 +120,13 @@ def rewrite_tables(defined: dict[str, dict], episodes: Iterable[PolicyEpisode]) 
     config's sources by name), materialized now: before any episode runs, a missing instruction or
     variant is an error naming it."""
     needed: dict[str, dict[str, set]] = defaultdict(lambda: defaultdict(set))
+    drawing = defaultdict(list)  # env -> its episodes that draw on a table
     for ep in episodes:
         if params := table_rewrite(ep.episode.perturbation):
-            instruction = get_tasks(ep.episode.suite)[ep.episode.task].instruction
+            drawing[ep.episode.suite].append((ep, params))
+    for env, eps in drawing.items():
+        said = env_source(env).instructions([(ep.episode.task, ep.episode.init_state) for ep, _ in eps])
+        for (_, params), instruction in zip(eps, said, strict=True):
             needed[params["source"]][instruction].add(params["variant"])
     out = {}
     for name, by_instruction in needed.items():

@@ -44,6 +44,11 @@ class RegionGoal(gym.Wrapper):
     def _index(self, task: int | str) -> int:
         return task_index(task, {n: [self.instruction_for(n)] for n in self.region_names}, self.base)
 
+    @property
+    def task_names(self) -> list[str]:
+        """The tasks ``reset(options={"task": i})`` chooses from: the regions' names."""
+        return self.region_names
+
     def instruction_for(self, region: str) -> str:
         return fetch_table()["envs"][self.base]["template"].format(region=region)
 

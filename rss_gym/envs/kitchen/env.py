@@ -33,6 +33,11 @@ class KitchenSubtask(gym.Wrapper):
     def _index(self, task: int | str) -> int:
         return task_index(task, kitchen_tasks(), "FrankaKitchen")
 
+    @property
+    def task_names(self) -> list[str]:
+        """The tasks ``reset(options={"task": i})`` chooses from: the subtasks' names."""
+        return self.names
+
     def _info(self, info: dict) -> dict:
         done = self.subtask in info.get("episode_task_completions", [])
         return {

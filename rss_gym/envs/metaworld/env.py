@@ -64,6 +64,11 @@ class MetaWorldMT10LangEnv(gym.Env):
     def _index(self, task: int | str) -> int:
         return task_index(task, mt10_tasks(), "MT10")
 
+    @property
+    def task_names(self) -> list[str]:
+        """The tasks ``reset(options={"task": i})`` chooses from: MT10's env names."""
+        return self.names
+
     def sawyer(self, name: str | None = None):
         """The Meta-World env of a task (made on first use)."""
         name = name or self.task_name

@@ -1,0 +1,146 @@
+"""Any language env, any policy of the protocol: evaluation and steering beyond the Tabletop suites."""
+
+import hashlib
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from benchmark_fixtures.numpy_policy import action_of
+
+from rss_gym.evaluation import evaluate
+from rss_gym.evaluation.env_source import env_source
+from rss_gym.evaluation.results import read_rows
+from rss_gym.policies.protocol import EpisodicPolicy, Policy
+from rss_gym.wrappers import LanguageConditioned
+
+HERE = Path(__file__).resolve().parent
+
+
+def digest(actions: list[np.ndarray]) -> str:
+    h = hashlib.sha256()
+    for a in actions:
+        h.update(np.asarray(a, dtype=np.float32).tobytes())
+    return h.hexdigest()[:16]
+
+
+def test_rss_gym_eval_steers_a_numpy_answering_module_on_fetch_and_reports_a_table_per_env(tmp_path):
+    """`rss-gym eval --env` on a Fetch language env and a Tabletop suite, a user's torch module
+    that answers numpy, steered at gamma 3: every action the env received is null + 3 (cond - null)."""
+    out = tmp_path / "run"
+    args = ["--policy", "benchmark_fixtures.numpy_policy:make", "--env", "rss_gym/FetchPushLang-v0,goal"]
+    args += ["--perturbations", "Origin,Blank", "--gammas", "1.0,3.0", "--episodes", "1", "--workers", "1"]
+    done = subprocess.run(
+        [sys.executable, "-m", "rss_gym.cli", "eval", *args, "--out", str(out), "--device", "cpu"],
+        env={**os.environ, "MUJOCO_GL": "egl", "PYTHONPATH": str(HERE)},
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    rows = read_rows(out / "results.jsonl")
+    fetch = [r for r in rows if r.suite == "rss_gym/FetchPushLang-v0"]
+    regions = env_source("rss_gym/FetchPushLang-v0").tasks
+    assert len(fetch) == len(regions) * 2 * 2 and all(r.error is None for r in rows)
+    assert {r.task_id for r in fetch} == {f"FetchPush/{name}" for name in regions}
+    null = action_of("")
+    for r in fetch:
+        cond = action_of(r.instruction)
+        executed = null + r.gamma * (cond - null) if r.gamma != 1.0 else cond
+        assert r.actions_digest == digest([np.clip(executed, -1, 1)] * r.steps), r
+    steered = [r for r in fetch if r.gamma == 3.0 and r.perturbation == "Origin"]
+    assert steered and all(r.actions_digest != digest([action_of(r.instruction)] * r.steps) for r in steered)
+    report = (out / "report.md").read_text()
+    assert "rss_gym/FetchPushLang-v0" in report and "goal" in report
+    for env in ("rss_gym/FetchPushLang-v0", "goal"):
+        assert f"| {env} |" in report  # its rows in the per-env tables
+
+
+class CountingPolicy:
+    """A protocol policy with reset(): counts each slot's episodes and checks every row's slot."""
+
+    inputs = "numpy"
+
+    def __init__(self):
+        self.resets: dict[int, int] = {}
+        self.started: set[int] = set()
+
+    def reset(self, slot: int) -> None:
+        self.resets[slot] = self.resets.get(slot, 0) + 1
+        self.started.add(slot)
+
+    def __call__(self, batch):
+        assert set(batch["slot"].tolist()) <= self.started, "a slot was asked before its episode started"
+        push = np.array([1.0 if "right" in t else -1.0 for t in batch["instruction"]], dtype=np.float32)
+        return push[:, None]
+
+
+def mountain_car():
+    return LanguageConditioned(
+        gym.make("MountainCarContinuous-v0", max_episode_steps=20),
+        instruction=["push the car to the right", "push the car to the left"],
+        success_fn=lambda env, obs, info: bool(obs[0] > -0.5),
+    )
+
+
+def test_a_users_env_and_policy_reset_per_slot_and_the_same_seed_gives_the_same_rows():
+    assert isinstance(CountingPolicy(), EpisodicPolicy) and isinstance(CountingPolicy(), Policy)
+
+    policy = CountingPolicy()
+    rows = evaluate(
+        policy, mountain_car, episodes_per_task=7, num_envs=3, perturbation="mask", perturbation_params={"p": 0.5}
+    )
+    assert len(rows) == 7 and sum(policy.resets.values()) == 7 and set(policy.resets) == {0, 1, 2}
+    again = evaluate(
+        CountingPolicy(),
+        mountain_car,
+        episodes_per_task=7,
+        num_envs=3,
+        perturbation="mask",
+        perturbation_params={"p": 0.5},
+    )
+    assert [(r.instruction, r.steps, r.actions_digest) for r in rows] == [
+        (r.instruction, r.steps, r.actions_digest) for r in again
+    ]
+    assert len({r.instruction for r in rows}) > 1  # the masks differ between episodes
+    origin = evaluate(CountingPolicy(), mountain_car, episodes_per_task=7, num_envs=3)
+    # an initial state is the same under every perturbation: the reset's seed is the state's own
+    assert [r.instruction_original for r in origin] == [r.instruction_original for r in rows]
+
+
+def test_inputs_are_built_on_the_policys_device():
+    seen = []
+
+    class OnMeta(torch.nn.Module):
+        device = torch.device("meta")  # no data: only where the inputs were put is seen
+
+        def forward(self, obs):
+            seen.append({k: v.device.type for k, v in obs.items() if k != "instruction"})
+            return np.zeros((len(obs["instruction"]), 4), dtype=np.float32)
+
+    evaluate(OnMeta(), "goal", tasks=[0], episodes_per_task=1, num_envs=1)
+    assert seen and all(set(s.values()) == {"meta"} and {"state", "slot"} <= set(s) for s in seen)
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")
+def test_an_rss_gym_policy_runs_on_cuda():  # pragma: no cover - where a GPU exists
+    from rss_gym.policies import PolicyConfig, build_policy
+
+    policy = build_policy(PolicyConfig(head="flow", state_dim=184, horizon=4, hidden=32))
+    rows = evaluate(policy, "goal", tasks=[0], episodes_per_task=1, device="cuda", gamma=1.5)
+    assert rows and next(policy.parameters()).device.type == "cuda"
+
+
+def test_bad_envs_get_one_line_errors():
+    with pytest.raises(ValueError, match=r"unknown env 'nope'; give a Tabletop suite .*'rss_gym/FetchPushLang-v0'"):
+        env_source("nope")
+    with pytest.raises(
+        ValueError, match=r"env 'CartPole-v1' has no 'instruction' in its observation .*LanguageConditioned"
+    ):
+        env_source("CartPole-v1")
+    with pytest.raises(ValueError, match="no step limit"):
+        evaluate(lambda b: np.zeros((1, 1)), lambda: LanguageConditioned(gym.make("CartPole-v1").unwrapped, "x"))
