@@ -1,12 +1,15 @@
 """Evaluation throughput against the raw env step rate, side by side in one run, so the cost of the
 harness (lockstep batching, perturbations, rows) and of the policy (plain, steered) is visible.
 
-    python benchmarks/speed/eval_throughput.py [--episodes 20] [--repeats 3] [--suite goal]
+    python benchmarks/speed/eval_throughput.py [--episodes 20] [--repeats 3] [--suite goal] [--policy DIR]
 
-Rows (median over repeats; episodes run to the time limit since the policies are untrained):
+Rows (median over repeats; Goal under mask p=0.4, 10 envs in lockstep):
   raw env           one env, random actions, no wrapper: steps/s
-  harness, no-op    run_episodes with a policy that returns zeros (1 process, 10 in lockstep)
-  + gaussian MLP    the same with an rss-gym Gaussian policy, plain and steered (gamma 1.5)
+  harness, no-op    run_episodes with a policy that returns zeros (1 process)
+  evaluate()        the Python API with the quick preset's base policy (``--policy DIR``: a
+                    trained one, e.g. runs/quick/policies/all/base; default: the same
+                    architecture untrained, the tokens head over MiniLM, whose episodes run to
+                    the step limit), plain and steered (gamma 1.5)
   + 2 workers       the benchmark's local backend (execute) on both cores, steered policy,
                     --pool-episodes episodes including the start-up of the two spawned processes
 """
@@ -28,12 +31,13 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 import rss_gym  # noqa: E402
-from rss_gym.benchmark import EvalRun  # noqa: E402
+from rss_gym.benchmark import EvalRun, load_config  # noqa: E402
+from rss_gym.benchmark.plan import policy_config  # noqa: E402
+from rss_gym.evaluation import evaluate  # noqa: E402
 from rss_gym.evaluation.execution import execute  # noqa: E402
 from rss_gym.evaluation.results import ResultsLog  # noqa: E402
 from rss_gym.evaluation.rollouts import EnvPool, Episode, run_episodes  # noqa: E402
-from rss_gym.policies import PolicyConfig, build_policy, save_policy  # noqa: E402
-from rss_gym.wrappers import ResidualSteering  # noqa: E402
+from rss_gym.policies import build_policy, load_policy, save_policy  # noqa: E402
 
 _spec = importlib.util.spec_from_file_location("env_step", Path(__file__).with_name("env_step.py"))
 env_step = importlib.util.module_from_spec(_spec)
@@ -52,12 +56,23 @@ def harness_rate(act, specs, pool) -> tuple[float, float]:
     return len(results) / seconds, sum(r.steps for r in results) / seconds
 
 
+def evaluate_rate(policy, suite: str, episodes: int, gamma: float) -> tuple[float, float]:
+    """Episodes and env steps per second of ``evaluate()`` (its env making included, as a user meets it)."""
+    tasks = len(rss_gym.tasks(suite))
+    start = time.perf_counter()
+    rows = evaluate(policy, suite, episodes_per_task=max(1, episodes // tasks), perturbation="mask",
+                    perturbation_params={"p": 0.4}, num_envs=10, gamma=gamma)  # fmt: skip
+    seconds = time.perf_counter() - start
+    return len(rows) / seconds, sum(r.steps for r in rows) / seconds
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--suite", default="goal")
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--pool-episodes", type=int, default=100, help="episodes for the 2-worker row")
+    parser.add_argument("--policy", default=None, help="a trained checkpoint (default: the quick preset's, untrained)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     s = rss_gym.suite(args.suite)
@@ -65,8 +80,10 @@ def main() -> None:
     steps = args.episodes * s.max_episode_steps
 
     state_dim = gym.make(s.env_id).observation_space["state"].shape[0]
-    policy = build_policy(PolicyConfig(head="gaussian", state_dim=state_dim)).eval()
-    steered = ResidualSteering(policy, gamma=1.5)
+    if args.policy:
+        policy = load_policy(args.policy).eval()
+    else:
+        policy = build_policy(policy_config(load_config(preset="quick"), "tokens", state_dim)).eval()
     pool = EnvPool()
     zero = lambda batch: np.zeros((len(batch["instruction"]), 4))  # noqa: E731
     rows: dict[str, list[tuple[float, float]]] = {}
@@ -78,9 +95,11 @@ def main() -> None:
             raw = raw_env_rate(s.env_id, steps)
             rows.setdefault("raw env (1 process)", []).append((raw / s.max_episode_steps, raw))
             rows.setdefault("harness, no-op policy", []).append(harness_rate(zero, specs, pool))
-            rows.setdefault("+ gaussian MLP", []).append(harness_rate(lambda b: policy.act(b), specs, pool))
-            rows.setdefault("+ gaussian MLP, steered", []).append(
-                harness_rate(lambda b: policy.act(b, model=steered), specs, pool)
+            rows.setdefault("evaluate(), quick base policy", []).append(
+                evaluate_rate(policy, s.name, args.episodes, 1.0)
+            )
+            rows.setdefault("evaluate(), quick base policy, steered", []).append(
+                evaluate_rate(policy, s.name, args.episodes, 1.5)
             )
             with ResultsLog(os.path.join(tmp, f"r{_}.jsonl")) as log:
                 start = time.perf_counter()

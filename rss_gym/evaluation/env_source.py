@@ -51,12 +51,16 @@ class EnvSource:
     def multi_task(self) -> bool:
         return self.suite is not None or len(self.tasks) > 1
 
-    def make(self, obs_mode: str = "state", image_size: int | tuple[int, int] = 128) -> gym.Env:
-        """A new env. ``obs_mode`` / ``image_size`` go to the Tabletop suites always, to other
-        envs only when they ask for more than the state (an env that does not take them says so)."""
+    def make(
+        self, obs_mode: str = "state", image_size: int | tuple[int, int] = 128, wrist_camera: bool = False
+    ) -> gym.Env:
+        """A new env. ``obs_mode`` / ``image_size`` go to the Tabletop suites always (and
+        ``wrist_camera`` when asked), to other envs only when they ask for more than the state (an
+        env that does not take them says so)."""
+        wrist = {"wrist_camera": True} if wrist_camera else {}
         if self.suite is not None:
-            return gym.make(get_suite(self.suite).env_id, obs_mode=obs_mode, image_size=image_size)
-        extra = {} if obs_mode == "state" else {"obs_mode": obs_mode, "image_size": image_size}
+            return gym.make(get_suite(self.suite).env_id, obs_mode=obs_mode, image_size=image_size, **wrist)
+        extra = {} if obs_mode == "state" else {"obs_mode": obs_mode, "image_size": image_size, **wrist}
         return gym.make(self.env_id, **extra) if self.env_id is not None else _factory(self.name)(**extra)
 
     def reset_args(self, task: int, init_state: int, episode_seed: int) -> tuple[int, dict | None, int | None]:

@@ -21,6 +21,7 @@ from typing import Any
 import torch
 from tqdm import tqdm
 
+from rss_gym.evaluation import ray_cluster
 from rss_gym.evaluation.env_source import EnvFactory, env_source, register_env_factory
 from rss_gym.evaluation.labels import PERTURBATION_LABELS
 from rss_gym.evaluation.policy_source import Actor, load_actor
@@ -30,7 +31,7 @@ from rss_gym.evaluation.units import PolicyEpisode, Unit, cell_episodes, chunked
 from rss_gym.language.registry import format_spec, parse_spec
 
 BACKENDS = ("local", "ray")
-_worker: dict[str, Any] = {"actors": {}, "pools": {}}  # pools by (obs_mode, image_size)
+_worker: dict[str, Any] = {"actors": {}, "pools": {}}  # pools by (obs_mode, image_size, wrist_camera)
 
 
 def run_unit(
@@ -46,7 +47,7 @@ def run_unit(
             _worker["actors"][unit.source, device] = load_actor(unit.source, device)
         actor = _worker["actors"][unit.source, device]
         act = actor.lockstep_fn(unit.gamma, unit.flow_steps, unit.guard)
-        if actor.observation not in _worker["pools"]:  # (obs_mode, image_size)
+        if actor.observation not in _worker["pools"]:  # (obs_mode, image_size, wrist_camera)
             _worker["pools"][actor.observation] = EnvPool(*actor.observation)
         pool = _worker["pools"][actor.observation]
     threads = torch.get_num_threads()
@@ -105,8 +106,8 @@ def evaluate(
     perturbation_params: dict[str, Any] | None = None,
     seed: int = 0,
     num_envs: int = 8,
-    obs_mode: str = "state",
-    image_size: int = 128,
+    obs_mode: str | None = None,
+    image_size: int | None = None,
     name: str = "policy",
     progress: bool = False,
     gamma: float = 1.0,
@@ -120,7 +121,8 @@ def evaluate(
     or numpy); it is steered by RAS at ``gamma`` (1: not steered), on ``device`` if given. ``env``
     is a Tabletop suite (``"goal"``), any Gymnasium id whose observation carries the instruction
     (``"rss_gym/MetaWorldMT10Lang-v0"``), or a callable of no arguments returning such an env
-    (e.g. your env wrapped in ``LanguageConditioned``).
+    (e.g. your env wrapped in ``LanguageConditioned``). The env's ``obs_mode`` and ``image_size``
+    default to what the policy declares (``obs_keys``: state, ``image``, ``wrist_image``).
 
     The episodes are made and run as ``rss-gym eval`` and the benchmark make and run theirs (one
     seed per episode from its full spec, :func:`run_unit` on lockstep batches of ``num_envs``), so
@@ -139,8 +141,10 @@ def evaluate(
         f"{source.name}/{name}/gamma{g:g}", episodes, {e.key: () for e in episodes}, num_envs, source="", policy=name,
         training="base", head="", adapt_steps=None, gamma=g, flow_steps=None,
     )  # fmt: skip
-    act = Actor(policy, device).lockstep_fn(g)
-    pool = EnvPool(obs_mode, image_size)
+    actor = Actor(policy, device)
+    mode, size, wrist = actor.observation
+    act = actor.lockstep_fn(g)
+    pool = EnvPool(obs_mode or mode, image_size or size, wrist)
     rows: list[EpisodeRow] = []
     try:
         with tqdm(total=len(episodes), disable=not progress, desc="eval", unit="ep") as bar:
@@ -243,10 +247,8 @@ def _run_ray(todo: list[Unit], record, address: str | None, retries: int, device
     except ImportError as e:
         raise ImportError("--backend ray needs Ray: pip install 'rss-gym[ray]'") from e
     if not ray.is_initialized():
-        from rss_gym.evaluation.ray_cluster import connect
-
         env = {k: v for k, v in os.environ.items() if k in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
-        connect(address, log_to_driver=False, runtime_env={"env_vars": env} if env else None)
+        ray_cluster.connect(address, log_to_driver=False, runtime_env={"env_vars": env} if env else None)
     remote = ray.remote(num_cpus=1, max_retries=retries)(run_unit)  # a dead worker's unit is retried
     pending = {remote.remote(u, None, None, device): u for u in todo}
     while pending:

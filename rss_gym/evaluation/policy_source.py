@@ -28,6 +28,7 @@ from torch.distributions import Categorical, Distribution, Independent, Transfor
 from rss_gym.evaluation.module_attr import import_attr
 from rss_gym.evaluation.rollouts import ActFn
 from rss_gym.policies import load_policy
+from rss_gym.policies.adapters.lerobot import LeRobotPolicy
 from rss_gym.policies.adapters.openpi import parse_openpi_source
 from rss_gym.policies.protocol import policy_device, policy_inputs
 from rss_gym.wrappers import ResidualSteering
@@ -44,9 +45,7 @@ def load_actor(source: str, device: str | torch.device | None = None) -> Actor:
     if source.startswith("openpi://"):
         return Actor(parse_openpi_source(source))
     if source.startswith("lerobot:"):
-        from rss_gym.policies.adapters.lerobot import LeRobotPolicy
-
-        return Actor(LeRobotPolicy(source.removeprefix("lerobot:"), device=device))
+        return Actor(LeRobotPolicy(source.removeprefix("lerobot:"), device=device if device is not None else "auto"))
     path = source[5:] if source.startswith("ckpt:") else source
     if Path(path).is_dir():
         if not (Path(path) / "config.json").exists():
@@ -133,13 +132,17 @@ class Actor:
         self.inputs = policy_inputs(policy)
 
     @property
-    def observation(self) -> tuple[str, int | tuple[int, int]]:
-        """The env's ``(obs_mode, image_size)`` for this policy: an rss-gym policy says what it
-        reads (state, camera images or both); any other policy gets state vectors."""
-        keys = getattr(self.policy, "obs_keys", ("state",))
+    def observation(self) -> tuple[str, int | tuple[int, int], bool]:
+        """The env's ``(obs_mode, image_size, wrist_camera)`` for this policy, from the keys it
+        declares (``obs_keys``: state, ``image``, ``wrist_image``) and its ``image_size`` (its own
+        or its config's); a policy that declares none gets state vectors."""
+        keys = getattr(self.policy, "obs_keys", None) or ("state",)
         mode = "+".join(name for key, name in (("state", "state"), ("image", "pixels")) if key in keys)
-        size = getattr(getattr(self.policy, "config", None), "image_size", None)
-        return mode or "state", tuple(size) if size else 128
+        size = getattr(self.policy, "image_size", None) or getattr(
+            getattr(self.policy, "config", None), "image_size", None
+        )
+        size = size if isinstance(size, int) else tuple(size) if size else 128
+        return mode or "state", size, "wrist_image" in keys
 
     def act_fn(self, gamma: float = 1.0, flow_steps: int | None = None, guard: float | None = None) -> ActFn:
         """Batched observations -> the (N, action_dim) actions to execute now (steered at ``gamma``,

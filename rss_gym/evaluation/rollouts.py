@@ -71,8 +71,9 @@ def episode(suite: str, task: int, init_state: int, perturbation: str = "origin"
 class EnvPool:
     """Envs of each env name, made once and reused across batches (making one costs ~35 ms)."""
 
-    def __init__(self, obs_mode: str = "state", image_size: int | tuple[int, int] = 128):
-        self.obs_mode, self.image_size, self._free, self._all = obs_mode, image_size, {}, []
+    def __init__(self, obs_mode: str = "state", image_size: int | tuple[int, int] = 128, wrist_camera: bool = False):
+        self.obs_mode, self.image_size, self.wrist_camera = obs_mode, image_size, wrist_camera
+        self._free, self._all = {}, []
 
     def take(self, suite: str, perturbation: str, rewrites: dict | None = None, seed: int | None = None) -> gym.Env:
         """An env of ``suite`` under ``perturbation`` (its ``InstructionNoise`` seeded ``seed``)."""
@@ -80,7 +81,7 @@ class EnvPool:
         if free:
             base = free.pop()
         else:
-            base = env_source(suite).make(self.obs_mode, self.image_size)
+            base = env_source(suite).make(self.obs_mode, self.image_size, self.wrist_camera)
             self._all.append(base)
         return InstructionNoise(base, perturbation, seed=seed, rewrites=rewrites)
 
