@@ -255,38 +255,6 @@ def test_eval_of_a_stable_baselines3_model(tmp_path):
     assert {r.method for r in rows} == {"base", "+RAS"}
 
 
-@pytest.fixture(scope="module")
-def ray_cluster():
-    """A real Ray cluster on this machine, started with `ray start --head` as a user would."""
-    pytest.importorskip("ray")
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    ray_cli = str(Path(sys.executable).parent / "ray")
-    import secrets
-
-    # Ray clusters authenticate their drivers by token: the cluster and this driver share one.
-    token = {"RAY_AUTH_TOKEN": secrets.token_hex(16), "RAY_USAGE_STATS_ENABLED": "0"}
-    saved = {k: os.environ.get(k) for k in token}
-    os.environ.update(token)
-    env = {**os.environ, "MUJOCO_GL": "egl"}
-    start = [ray_cli, "start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false"]
-    done = subprocess.run(start, env=env, capture_output=True, text=True)
-    assert done.returncode == 0, done.stdout + done.stderr
-    yield f"127.0.0.1:{port}"
-    import ray
-
-    ray.shutdown()
-    subprocess.run([ray_cli, "stop", "--force"], env=env, capture_output=True)
-    for k, v in saved.items():
-        if v is None:
-            os.environ.pop(k, None)
-        else:
-            os.environ[k] = v
-
-
 def _children(parent: int, title: str) -> list[int]:
     """Live child processes of ``parent`` whose command line holds ``title``."""
     out = []

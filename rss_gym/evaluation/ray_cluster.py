@@ -47,10 +47,10 @@ def _single_machine_mode() -> Iterator[None]:
     Ray reads ``RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER`` once, at import, into
     ``ray_constants.ENABLE_RAY_CLUSTER``; with it off, ``services.get_node_ip_address`` answers
     127.0.0.1 instead of the address other machines reach this one at. The constant is set for
-    this process (Ray may be imported already) and the variable for the GCS server, raylet and
-    agents it starts, whose environment the workers inherit. Both are restored afterwards: once
-    connected, Ray takes the node's address from the running node, and a later ``ray.init`` at
-    another address resolves it as usual.
+    this process (Ray may be imported already) and the variable for the processes ``ray.init``
+    starts (GCS server, raylet, agents; the raylet's workers inherit its environment). Both are
+    restored afterwards: once connected, Ray takes the node's address from the running node, and
+    a later ``ray.init`` at another address resolves it as usual.
     """
     from ray._private import ray_constants
 
