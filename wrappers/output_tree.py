@@ -106,6 +106,10 @@ def tree_map(
     if node is None:
         return fn(path, tree, *others)
     keys, children, rebuild = node
+    if not others:  # one tree: the split and the steered halves of one output, every call
+        return rebuild(
+            [tree_map(fn, child, is_leaf=is_leaf, path=(*path, key)) for key, child in zip(keys, children, strict=True)]
+        )
     rest = [_children_like(o, tree, keys, path) for o in others]
     return rebuild(
         [

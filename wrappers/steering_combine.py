@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from rss_gym.wrappers.output_tree import Path, first_floating, role, tree_map
+from rss_gym.wrappers.output_tree import Path, first_floating, is_floating, role, tree_map
 
 FORMULATIONS = ("null", "cond")
 SCHEDULES = ("constant", "linear_decay", "linear_rise")
@@ -269,8 +269,15 @@ class Combination:
     def _walk(self, c: Any, n: Any, b: int | None) -> Any:
         """Combine every leaf: of ``c`` and ``n``, or of the two halves of ``c`` (batch 2B) when ``b``."""
         if b is None:
-            return tree_map(lambda path, x, y: self._leaf(path, x, y), c, n)
-        return tree_map(lambda path, x: self._leaf(path, *_halves(x, b)), c)
+            return tree_map(self._leaf, c, n)
+        return tree_map(lambda path, x: self._half_leaf(path, x, b), c)
+
+    def _half_leaf(self, path: Path, x: Any, b: int) -> Any:
+        """:meth:`_leaf` of the two halves of a leaf of batch 2B, slicing only the half it keeps
+        where it keeps one (a scale, a non-floating leaf)."""
+        if not is_floating(x) or (role(path) == "scale" and not self.log_std):
+            return _halves(x, b)[0] if x is not None else None
+        return self._leaf(path, *_halves(x, b))
 
     def _leaf(self, path: Path, c: Any, n: Any) -> Any:
         """One leaf of the steered output: floating torch tensors and numpy arrays are combined (a
