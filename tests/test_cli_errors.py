@@ -49,6 +49,16 @@ CASES = [
     (["eval", "--policy", "x:y", "--resume", "--overwrite", "--out", "{tmp}/e"], "--resume or --overwrite, not both"),
     (["eval", "--policy", "x:y", "--guard", "0", "--out", "{tmp}/e"], "0.0 is not in the range 0<x<inf"),
     (["eval", "--policy", "x:y", "--guard", "0.2", "--gammas", "1", "--out", "{tmp}/e"], "--gammas [1.0] has none"),
+    (
+        ["eval", "--policy", "x:y", "--env", "goal,nope", "--out", "{tmp}/e"],
+        "unknown env 'nope'; give a Tabletop suite",
+    ),
+    (
+        ["eval", "--policy", "x:y", "--env", "CartPole-v1", "--out", "{tmp}/e"],
+        "has no 'instruction' in its observation",
+    ),
+    (["eval", "--policy", "x:y", "--device", "tpu", "--out", "{tmp}/e"], "unknown device 'tpu'; valid: 'auto'"),
+    (["eval", "--policy", "openpi://h:notaport", "--out", "{tmp}/e"], "bad openpi source 'openpi://h:notaport'"),
 ]
 
 
