@@ -70,6 +70,7 @@ class Args:
     dagger_beta: float = 0.5  # probability of executing the expert's action in round 1 (halved each round)
     seed: int = 0
     threads: int = 0  # torch threads (0: one per core)
+    device: str = "cpu"  # where to train and evaluate: cpu, cuda, cuda:N or auto (CUDA when torch sees one)
     out: str = ""  # default: runs/bc/<suite>_<head>[_mcsi<k>]
     overwrite: bool = False  # replace an earlier checkpoint and results in --out
 
@@ -188,7 +189,7 @@ def main(args: Args) -> dict:
     if missing:
         raise SystemExit(f"--extra-demos: no file {missing[0]}")
     data = DemoDataset([*paths, *extra], obs_keys=policy.obs_keys, action_horizon=horizon)
-    policy, history = train_bc(policy, data, cfg)
+    policy, history = train_bc(policy, data, cfg, device=args.device)
     dagger_history, before_dagger = [], {}
     if args.dagger_rounds:
         # the BC policy on the evaluation's own episodes: what DAgger's rounds are measured against

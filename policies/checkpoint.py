@@ -32,7 +32,9 @@ def save_policy(policy: LanguagePolicy, directory: str | Path, metadata: dict[st
     """Write ``model.safetensors`` and ``config.json`` into ``directory`` (atomically); returns it."""
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    state = {k: v.detach().contiguous() for k, v in policy.state_dict().items() if not k.startswith(FROZEN_PREFIXES)}
+    state = {
+        k: v.detach().cpu().contiguous() for k, v in policy.state_dict().items() if not k.startswith(FROZEN_PREFIXES)
+    }
     _atomic(directory / "model.safetensors", lambda p: save_file(state, p))
     config = {"policy": policy.config.to_dict(), **(metadata or {})}
     _atomic(directory / "config.json", lambda p: Path(p).write_text(json.dumps(config, indent=2, default=str)))

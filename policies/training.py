@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import math
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +23,7 @@ from tqdm import tqdm
 from rss_gym.demos.dataset import DemoDataset
 from rss_gym.language.teachers import Teacher, make_teacher
 from rss_gym.policies.base import LanguagePolicy
+from rss_gym.policies.protocol import policy_device, resolve_device
 
 
 @dataclass
@@ -115,10 +117,15 @@ def train_bc(
     config: TrainConfig | None = None,
     teacher: Teacher | None = None,
     progress: bool = True,
+    device: str | torch.device = "cpu",
 ) -> tuple[LanguagePolicy, list[dict]]:
-    """Train ``policy`` on ``demos`` (a file, several, or a dataset); returns the EMA policy (in eval
-    mode) and the loss history."""
+    """Train ``policy`` on ``demos`` (a file, several, or a dataset) on ``device`` (``"auto"``:
+    CUDA when torch sees one; the recipe is the same on any); returns the EMA policy (in eval
+    mode, on that device) and the loss history."""
     cfg = config or TrainConfig()
+    device = resolve_device(device) if isinstance(device, str) else torch.device(device)
+    if device.type == "cuda":  # deterministic cuBLAS, for use_deterministic_algorithms below
+        os.environ.setdefault("CUBLAS_WORKSPACE_CONFIG", ":4096:8")
     bf16 = uses_bf16(cfg.precision)
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
@@ -139,8 +146,10 @@ def train_bc(
         if not 0 <= cfg.mcsi_draws <= cfg.mcsi_k:
             raise ValueError(f"mcsi_draws must be in [0, mcsi_k={cfg.mcsi_k}], got {cfg.mcsi_draws}")
         hoods = Neighbourhoods(teacher or make_teacher(cfg.teacher), cfg.mcsi_k, cfg.seed)
+    if policy_device(policy) != device:  # after the statistics: they are fitted where the demonstrations are
+        policy.to(device)
     # Whole dataset as tensors: small enough, and far faster than a DataLoader on CPU.
-    obs_all = {k: torch.as_tensor(np.concatenate([d.obs[k] for d in data.demos])) for k in keys}
+    obs_all = {k: torch.as_tensor(np.concatenate([d.obs[k] for d in data.demos])).to(device) for k in keys}
     if "state" in obs_all:
         obs_all["state"] = obs_all["state"].float()
     distinct = list(dict.fromkeys(d.instruction for d in data.demos))
@@ -148,7 +157,7 @@ def train_bc(
     table = [hoods(t) for t in distinct] if hoods is not None else []  # each instruction's K points
     if any(len(points) != cfg.mcsi_k for points in table):
         raise ValueError(f"every MCSI neighbourhood needs {cfg.mcsi_k} points; the teacher gave fewer")
-    actions_all = torch.stack([data[i]["actions"] for i in range(len(data))])
+    actions_all = torch.stack([data[i]["actions"] for i in range(len(data))]).to(device)
     n = len(data)
     null = policy.null_instruction
 
@@ -181,7 +190,7 @@ def train_bc(
             drop = rng.random(cfg.batch_size) < cfg.cond_dropout
             if hoods is None:
                 texts = [null if dr else distinct[i] for i, dr in zip(which, drop, strict=True)]
-                rows = torch.as_tensor(b)
+                rows = torch.as_tensor(b, device=device)
                 k = 1
             else:  # Expected Semantic Loss: each sample under k points of its neighbourhood
                 k = cfg.mcsi_draws or cfg.mcsi_k
@@ -191,10 +200,10 @@ def train_bc(
                 else:
                     points = np.argsort(rng.random((cfg.batch_size, cfg.mcsi_k)), axis=1)[:, :k]
                 texts = [null if dr else table[i][j] for i, dr, js in zip(which, drop, points, strict=True) for j in js]
-                rows = torch.as_tensor(b).repeat_interleave(k)
+                rows = torch.as_tensor(b, device=device).repeat_interleave(k)
             obs = {key: obs_all[key][rows] for key in keys}
             obs["instruction"] = texts
-            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+            with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
                 loss = policy.loss(obs, actions_all[rows]).float().view(-1, k).mean(1).mean()
             opt.zero_grad(set_to_none=True)
             loss.backward()

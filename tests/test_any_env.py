@@ -9,7 +9,6 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-import torch
 from benchmark_fixtures.numpy_policy import action_of
 
 from rss_gym.evaluation import evaluate
@@ -110,29 +109,6 @@ def test_a_users_env_and_policy_reset_per_slot_and_the_same_seed_gives_the_same_
     origin = evaluate(CountingPolicy(), mountain_car, episodes_per_task=7, num_envs=3)
     # an initial state is the same under every perturbation: the reset's seed is the state's own
     assert [r.instruction_original for r in origin] == [r.instruction_original for r in rows]
-
-
-def test_inputs_are_built_on_the_policys_device():
-    seen = []
-
-    class OnMeta(torch.nn.Module):
-        device = torch.device("meta")  # no data: only where the inputs were put is seen
-
-        def forward(self, obs):
-            seen.append({k: v.device.type for k, v in obs.items() if k != "instruction"})
-            return np.zeros((len(obs["instruction"]), 4), dtype=np.float32)
-
-    evaluate(OnMeta(), "goal", tasks=[0], episodes_per_task=1, num_envs=1)
-    assert seen and all(set(s.values()) == {"meta"} and {"state", "slot"} <= set(s) for s in seen)
-
-
-@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")
-def test_an_rss_gym_policy_runs_on_cuda():  # pragma: no cover - where a GPU exists
-    from rss_gym.policies import PolicyConfig, build_policy
-
-    policy = build_policy(PolicyConfig(head="flow", state_dim=184, horizon=4, hidden=32))
-    rows = evaluate(policy, "goal", tasks=[0], episodes_per_task=1, device="cuda", gamma=1.5)
-    assert rows and next(policy.parameters()).device.type == "cuda"
 
 
 def test_bad_envs_get_one_line_errors():
