@@ -56,7 +56,11 @@ def no_threads_left():
     before = set(threading.enumerate())
     yield
     deadline = time.monotonic() + 2
-    while (left := set(threading.enumerate()) - before) and time.monotonic() < deadline:
+
+    def started() -> set[threading.Thread]:  # tqdm's monitor is tqdm's own, once per process
+        return {t for t in threading.enumerate() if t.name != "tqdm_monitor"} - before
+
+    while (left := started()) and time.monotonic() < deadline:
         time.sleep(0.01)
     assert not left, f"threads left running: {sorted(t.name for t in left)}"
 
@@ -345,3 +349,35 @@ def test_residual_steering_combines_the_instruction_and_null_chunks(server, clie
         np.testing.assert_array_equal(
             server.requests[2 + i]["observation/image"], server.requests[i]["observation/image"]
         )
+
+
+# ---- through the harness -------------------------------------------------------------------
+
+
+def test_rss_gym_evaluates_and_steers_a_served_policy_on_the_cameras_it_reads():
+    """``load_actor("openpi://...")`` through ``evaluate()``: the env renders both cameras (the
+    key table's), each row's actions are the server's chunks executed 2 at a time, and at gamma 2
+    they are null + 2 (cond - null) of the chunks the server gave for the prompt and for ""."""
+    import hashlib
+
+    from rss_gym.evaluation import evaluate
+    from rss_gym.evaluation.policy_source import load_actor
+
+    def chunk(prompt: str) -> np.ndarray:
+        return prompt_actions(prompt, horizon=4, action_dim=4)
+
+    with LoopbackServer(lambda obs: {"actions": chunk(obs["prompt"])}) as server:
+        actor = load_actor(f"openpi://127.0.0.1:{server.port}?execute=2")
+        assert actor.observation == ("state+pixels", 128, True)
+        rows = {g: evaluate(actor.policy, "goal", tasks=[0], episodes_per_task=1, num_envs=1, gamma=g) for g in (1, 2)}
+        first = server.requests[0]
+        assert first["observation/image"].shape == (128, 128, 3) and first["observation/state"].shape == (184,)
+        assert "" in server.prompts  # the null branch's requests
+        actor.policy.close()
+    for gamma, (row,) in rows.items():
+        cond, null = chunk(row.instruction)[:2], chunk("")[:2]
+        executed = np.clip(null + gamma * (cond - null) if gamma != 1 else cond, -1, 1)
+        h = hashlib.sha256()
+        for step in range(row.steps):
+            h.update(executed[step % 2].astype(np.float32).tobytes())
+        assert row.actions_digest == h.hexdigest()[:16], (gamma, row)
