@@ -120,3 +120,31 @@ def test_bad_envs_get_one_line_errors():
         env_source("CartPole-v1")
     with pytest.raises(ValueError, match="no step limit"):
         evaluate(lambda b: np.zeros((1, 1)), lambda: LanguageConditioned(gym.make("CartPole-v1").unwrapped, "x"))
+
+
+def test_a_rewrite_table_acts_on_another_envs_own_instructions(tmp_path):
+    """R1 from a user's table on FetchReach: the table is keyed by the instructions that env says."""
+    import yaml
+
+    from rss_gym.benchmark import EvalRun, run_eval
+
+    regions = env_source("rss_gym/FetchReachLang-v0").tasks
+    said = [f"move the gripper to the {r} of the table" for r in regions]
+    table = {
+        t: {"r1": [f"take the hand over to the {r} part of the table"]} for t, r in zip(said, regions, strict=True)
+    }
+    (tmp_path / "mine.yaml").write_text(yaml.safe_dump(table))
+    run = EvalRun(
+        "benchmark_fixtures.numpy_policy:make", ["rss_gym/FetchReachLang-v0"], ["R1"], [1.0], 1,
+        rewrites=("mine", {"file": str(tmp_path / "mine.yaml")}),
+    )  # fmt: skip
+    run_eval(run, tmp_path / "out", workers=1, progress=False)
+    rows = read_rows(tmp_path / "out" / "results.jsonl")
+    assert len(rows) == len(regions) and all(r.error is None for r in rows)
+    assert {r.instruction for r in rows} == {v["r1"][0] for v in table.values()}
+    assert all(table[r.instruction_original]["r1"] == [r.instruction] for r in rows)
+    del table[said[0]]  # a table that lacks one of the env's instructions is refused before any episode
+    (tmp_path / "mine.yaml").write_text(yaml.safe_dump(table))
+    with pytest.raises(ValueError, match=said[0]):
+        run_eval(run, tmp_path / "out2", workers=1, progress=False)
+    assert not (tmp_path / "out2").exists()
