@@ -35,7 +35,7 @@ class DaggerConfig:
     # Probability of executing the expert's action instead of the policy's, round 1. With small
     # Gaussian policies pure policy rollouts (0) spent most of their states stuck where a failing
     # episode stalls, and training on them made policies worse, while with half the steps the
-    # expert's DAgger did no harm (docs/training_levers.md, "Why DAgger made policies worse"). With
+    # expert's DAgger did no harm (docs/research/training_levers.md, "Why DAgger made policies worse"). With
     # the tokens head at the full recipe the order reversed: 0 lifted Object by 10 points, 0.5
     # lowered it (rows 37 and 39). The default stays 0.5 (each beta did better on one head);
     # the full preset sets 0.

@@ -75,7 +75,7 @@ def test_the_run_prints_its_plan_and_estimate_first_and_records_it_beside_the_st
     assert all(not r.success for r in rows)
     actual = sum(timings[k] for k in ("demos", "train", "eval", "videos"))
     assert 0.5 <= actual / estimate["total_high"] <= 2.0, (actual, estimate["seconds"])
-    # the videos it wrote, relative to the run folder (a copied run, as docs/benchmark_quick, stays true)
+    # the videos it wrote, relative to the run folder (a copied run, as docs/results/benchmark_quick, stays true)
     assert [v["path"] for v in timings["videos_written"]] == [
         str(p.relative_to(tiny_run)) for p in tiny_run.glob("videos/*.mp4")
     ]

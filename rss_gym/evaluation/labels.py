@@ -31,7 +31,7 @@ REWRITE_VARIANTS = {**{label: label.lower() for label in OBFUSCATED_LABELS}, "Mu
 
 TRAININGS = ("base", "mcsi")  # behaviour cloning alone, or with MCSI
 METHODS = ("base", "+RAS", "+MCSI", "+RAS & MCSI")
-# RAS with a guard (``ResidualSteering(guard=tau)``, docs/regimes.md): not one of the paper's four,
+# RAS with a guard (``ResidualSteering(guard=tau)``, docs/research/regimes.md): not one of the paper's four,
 # so the tables show these only where a run has them.
 GUARDED_METHODS = ("+guarded RAS", "+guarded RAS & MCSI")
 

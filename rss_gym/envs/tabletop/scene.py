@@ -164,7 +164,7 @@ def _object_xml(spec: ObjectSpec, pos: tuple[float, float, float]) -> str:
 # of 50 initial states; the policies dropped cans the same way). Closing is capped at 300 N, which
 # the can's contacts hold (the fingers still sink well into it: MuJoCo's contact softness scales
 # with the lighter body's mass), and with it every task's expert succeeds on all 50 initial states
-# (docs/expert_success.md). Stiffer contacts (solimp 0.95-0.99, solref 0.008-0.01) were tried and
+# (docs/results/expert_success.md). Stiffer contacts (solimp 0.95-0.99, solref 0.008-0.01) were tried and
 # held cans worse. Opening keeps the servo's full force (the upper bound is above what kp reaches).
 FINGER_FORCE_RANGE = "-300 6000"
 

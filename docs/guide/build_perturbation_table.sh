@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
-# Rebuilds docs/perturbations.md from the registry and the rss-gym command.
+# Rebuilds docs/guide/perturbation_table.md from the registry and the rss-gym command.
 set -euo pipefail
 cd "$(dirname "$0")"
-out=perturbations.md
+out=perturbation_table.md
 cat > "$out" <<'MD'
 # Instruction perturbations
 
@@ -10,7 +10,7 @@ cat > "$out" <<'MD'
 it keeps the task's meaning, and whether `InstructionNoise` draws it once per episode or per step.
 `perturb(name, text, seed=..., **params)` applies one; `"r1+mask:p=0.2"` composes them left to
 right. Every output stays inside the instruction charset and length (512 characters).
-This page is made by `docs/build_perturbations.sh`.
+This page is made by `docs/guide/build_perturbation_table.sh`.
 
 | name | category | meaning kept | drawn per | what it does |
 |---|---|---|---|---|
@@ -54,4 +54,4 @@ text="put the black bowl in the bottom drawer of the cabinet and close it"
 printf '\n## All of them, on a LIBERO instruction\n\nMade with `rss-gym perturb "%s" --all`:\n\n```\n' "$text" >> "$out"
 rss-gym perturb "$text" --all >> "$out"
 echo '```' >> "$out"
-echo "wrote docs/$out"
+echo "wrote docs/guide/$out"
