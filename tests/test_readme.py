@@ -1,14 +1,19 @@
-"""The README's (and docs/'s) Python blocks run as written and show what they print.
+"""The README's and the docs' Python blocks run as written and show what they print.
 
-Every ```python block of a file runs, in order, in one namespace, in a scratch folder holding
-what the blocks read (small demonstration files, a checkpoint at the path the README names, a
-small benchmark config as ``my.yaml``). Where a block would run long, ``SMALLER`` replaces a size
-in it by a small one; each replaced text must be in the README, so the test fails when the README
-drifts from it. A line ``<!-- readme-test: skip (why) -->`` before a block skips it.
+Which pages: the README and every page under ``docs/`` (the user's guide, the index, the results)
+run their blocks, except the research notes under ``docs/research/``: those are dated history,
+whose commands describe the code of their day, so their blocks are not run.
+
+Every ```python block of a page runs, in order, in one namespace per page, in a scratch folder
+holding what the blocks read (small demonstration files, a checkpoint at the path the pages name,
+a small benchmark config as ``my.yaml``). Where a block would run long, ``SMALLER`` replaces a
+size in it by a small one; each replaced text must be in some page's block, so the test fails
+when a page drifts from it. A line ``<!-- readme-test: skip (why) -->`` before a block skips it.
 
 An expression whose comment starts with a Python literal (``obs["state"].shape  # (184,): ...``)
 must equal it; a comment with ``...`` must start the value's repr up to the ``...``. A comment on
-the line after an expression (a long value) counts as its comment.
+the line after an expression (a long value) counts as its comment. Only a block's top-level
+statements are checked this way.
 """
 
 from __future__ import annotations
@@ -24,12 +29,17 @@ import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-FILES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+DOCS = ROOT / "docs"
+RESEARCH = DOCS / "research"
+#: every page of the docs
+PAGES = [ROOT / "README.md", ROOT / "CHANGELOG.md", *sorted(DOCS.rglob("*.md"))]
+#: the pages whose Python blocks run: all but the research notes (history, see the docstring)
+FILES = [p for p in PAGES if p.name != "CHANGELOG.md" and RESEARCH not in p.parents]
 SKIP = "<!-- readme-test: skip"
-SMALLER = {  # README text: what it runs as here
+SMALLER = {  # a page's text: what it runs as here
     "TrainConfig(steps=7000, batch_size=1024, lr=3e-3)": "TrainConfig(steps=2, batch_size=16, lr=3e-3)",
     'episodes_per_task=5, perturbation="mask"': 'episodes_per_task=1, perturbation="mask"',
-    '[1.0, 1.5]), "runs/eval-py")': '[1.0, 1.5], episodes_per_task=1), "runs/eval-py", workers=1)',
+    'episodes_per_task=1), "runs/eval-py")': 'episodes_per_task=1), "runs/eval-py", workers=1)',
 }
 MY_YAML = {  # the benchmark block's "my.yaml": one suite, a few steps, Table 1 on Origin only
     "suites": ["goal"],
@@ -127,17 +137,59 @@ def scratch(tmp_path_factory):
     return folder
 
 
+def _name(path: Path) -> str:
+    return path.relative_to(ROOT).as_posix()
+
+
 def test_every_replaced_size_is_in_a_block():
     code = "\n".join(c for f in FILES for _, c in python_blocks(f.read_text()))
     missing = [old for old in SMALLER if old not in code]
-    assert not missing, f"the README no longer holds {missing}: update SMALLER in tests/test_readme.py"
+    assert not missing, f"no page holds {missing} any more: update SMALLER in tests/test_readme.py"
 
 
-@pytest.mark.parametrize("path", FILES, ids=[p.name for p in FILES])
+def _checks_readme(ns: dict) -> None:
+    assert ns["steered"].__class__.__name__ == "ResidualSteering"
+    assert ns["rows"][0].perturbation_spec == "mask:p=0.5"  # the last evaluate(): your own env
+
+
+def _checks_evaluating(ns: dict) -> None:
+    assert ns["report"].name == "report.md" and ns["report"].is_file()
+    assert ns["summary"]["episodes"] == 2 * 2 * 10  # Origin, M4 x gamma 1, 1.5 x Goal's tasks
+
+
+def _checks_datasets(ns: dict) -> None:  # values the page shows in words rather than as literals
+    batch = ns["batch"]
+    assert tuple(batch["state"].shape) == (256, 184) and tuple(batch["actions"].shape) == (256, 8, 4)
+    assert len(batch["instruction"]) == 256 and tuple(batch["task_index"].shape) == (256,)
+
+
+def _checks_steering(ns: dict) -> None:
+    assert ns["action"].shape == (4,)
+    assert ns["history"]  # the training's loss history
+
+
+def _checks_environments(ns: dict) -> None:
+    assert isinstance(ns["task"].instruction, str) and ns["envs"].num_envs == 2
+
+
+CHECKS = {  # page: (the least number of shown values it compares, checks of what it shows in words)
+    "README.md": (5, _checks_readme),
+    "docs/guide/environments.md": (10, _checks_environments),
+    "docs/guide/perturbations.md": (8, None),
+    "docs/guide/steering.md": (5, _checks_steering),
+    "docs/guide/evaluating.md": (7, _checks_evaluating),
+    "docs/guide/benchmark.md": (5, None),
+    "docs/guide/datasets.md": (8, _checks_datasets),
+}
+
+
+@pytest.mark.parametrize("path", FILES, ids=[_name(p) for p in FILES])
 def test_the_python_blocks_run_and_show_what_they_print(path, scratch, monkeypatch):
     blocks = python_blocks(path.read_text())
+    least, check = CHECKS.get(_name(path), (0, None))
     if not blocks:
-        pytest.skip(f"{path.name} has no Python block")
+        assert not least, f"{_name(path)} lost its Python blocks"
+        pytest.skip(f"{_name(path)} has no Python block")
     monkeypatch.chdir(scratch)
     monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "egl"))
     namespace: dict = {"__name__": "__readme__"}
@@ -145,25 +197,28 @@ def test_the_python_blocks_run_and_show_what_they_print(path, scratch, monkeypat
     for line, code in blocks:
         for old, new in SMALLER.items():
             code = code.replace(old, new)
-        checked += run_block(code, namespace, f"{path.name}:{line}")
-    if path.name == "README.md":
-        assert checked >= 10  # the values the README shows were compared, not only run
-        # values the README shows in words rather than as literals
-        batch = namespace["batch"]
-        assert tuple(batch["state"].shape) == (256, 184) and tuple(batch["actions"].shape) == (256, 8, 4)
-        assert len(batch["instruction"]) == 256 and tuple(batch["task_index"].shape) == (256,)
-        assert namespace["action"].shape == (4,)
-        assert isinstance(namespace["obs"]["instruction"], str)
-        assert namespace["report"].name == "report.md" and namespace["report"].is_file()
-        assert namespace["summary"]["episodes"] == 2 * 2 * 10  # Origin, M4 x gamma 1, 1.5 x Goal's tasks
-        for env in ("env", "envs"):
-            namespace[env].close()
+        checked += run_block(code, namespace, f"{_name(path)}:{line}")
+    assert checked >= least  # the values the page shows were compared, not only run
+    if check:
+        check(namespace)
+
+
+def test_every_guide_page_is_on_the_index_and_the_readme_links_the_index():
+    index = (DOCS / "index.md").read_text()
+    guide = sorted(p.name for p in (DOCS / "guide").glob("*.md"))
+    assert [g for g in guide if f"(guide/{g}" not in index] == []
+    assert "(docs/index.md)" in (ROOT / "README.md").read_text()
 
 
 def test_the_layout_sections_names_import_from_where_it_puts_them():
+    """The guide's layout puts these names in ``wrappers/``; each imports from ``rss_gym.wrappers``."""
     import rss_gym.wrappers as wrappers
 
+    layout = (DOCS / "guide" / "development.md").read_text()
+    bullet = re.search(r"^- `wrappers/`.*?(?=^- )", layout, re.M | re.S).group(0)
+    named = set(re.findall(r"`([A-Z]\w+)`", bullet))
     names = ("InstructionNoise", "ParaphraseInstructions", "LanguageConditioned", "ResidualSteering",
              "SteeringRule", "SB3Steering", "InstructionEncoding", "LanguageFeaturesExtractor")  # fmt: skip
-    assert [n for n in names if not hasattr(wrappers, n)] == []
-    assert set(names) <= set(wrappers.__all__)
+    assert set(names) <= named  # the layout still lists them
+    assert [n for n in named if not hasattr(wrappers, n)] == []
+    assert named <= set(wrappers.__all__)
