@@ -1,8 +1,9 @@
-"""The README's and the docs' Python blocks run as written and show what they print.
+"""The README's and the docs' Python blocks run as written and show what they print; their links resolve.
 
 Which pages: the README and every page under ``docs/`` (the user's guide, the index, the results)
 run their blocks, except the research notes under ``docs/research/``: those are dated history,
-whose commands describe the code of their day, so their blocks are not run.
+whose commands describe the code of their day, so their blocks are not run. Links are checked on
+every page, the notes and ``CHANGELOG.md`` included: a moved file must not leave one dangling.
 
 Every ```python block of a page runs, in order, in one namespace per page, in a scratch folder
 holding what the blocks read (small demonstration files, a checkpoint at the path the pages name,
@@ -31,7 +32,7 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
 RESEARCH = DOCS / "research"
-#: every page of the docs
+#: every page whose links are checked
 PAGES = [ROOT / "README.md", ROOT / "CHANGELOG.md", *sorted(DOCS.rglob("*.md"))]
 #: the pages whose Python blocks run: all but the research notes (history, see the docstring)
 FILES = [p for p in PAGES if p.name != "CHANGELOG.md" and RESEARCH not in p.parents]
@@ -208,6 +209,54 @@ def test_every_guide_page_is_on_the_index_and_the_readme_links_the_index():
     guide = sorted(p.name for p in (DOCS / "guide").glob("*.md"))
     assert [g for g in guide if f"(guide/{g}" not in index] == []
     assert "(docs/index.md)" in (ROOT / "README.md").read_text()
+
+
+LINK = re.compile(r"!?\[(?:[^\]\[]|\[[^\]]*\])*\]\(([^)\s]+)(?:\s+\"[^\"]*\")?\)")
+FENCE = re.compile(r"^```.*?^```", re.M | re.S)
+
+
+def _anchors(path: Path) -> set[str]:
+    """GitHub's anchors of a page's headings: lower case, punctuation dropped, spaces as hyphens,
+    a repeated heading numbered (-1, -2, ...)."""
+    seen: dict[str, int] = {}
+    anchors = set()
+    for heading in re.findall(r"^#{1,6} +(.+?) *#*$", FENCE.sub("", path.read_text()), re.M):
+        text = re.sub(r"\[([^\]]*)\]\([^)]*\)", r"\1", heading)  # a link's text
+        slug = re.sub(r"[^\w\- ]", "", text.strip().lower()).replace(" ", "-")
+        n = seen.get(slug, 0)
+        seen[slug] = n + 1
+        anchors.add(slug if n == 0 else f"{slug}-{n}")
+    return anchors
+
+
+def relative_links(path: Path) -> list[str]:
+    """The relative link targets of a markdown page (code blocks and inline code aside)."""
+    text = re.sub(r"`[^`\n]*`", "", FENCE.sub("", path.read_text()))
+    return [t for t in LINK.findall(text) if not re.match(r"[a-z][a-z0-9+.-]*:", t)]
+
+
+@pytest.mark.parametrize("path", PAGES, ids=[_name(p) for p in PAGES])
+def test_every_relative_link_resolves(path):
+    broken = []
+    for target in relative_links(path):
+        file, _, anchor = target.partition("#")
+        dest = (path.parent / file).resolve() if file else path
+        if not dest.exists():
+            broken.append(f"{target}: no such file")
+        elif anchor and dest.suffix == ".md" and anchor not in _anchors(dest):
+            broken.append(f"{target}: no heading #{anchor} in {_name(dest)}")
+    assert broken == [], f"{_name(path)}: {broken}"
+
+
+def test_the_link_check_sees_links_and_headings(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text(
+        "# A page: its `title`\n\n## Reading results.jsonl\n\n## Reading results.jsonl\n\n"
+        '[one](other.md#x) and ![img](a.png "t") and [web](https://example.org) and `[code](no.md)`\n'
+        "```bash\n[in a block](no.md)\n```\n"
+    )
+    assert relative_links(page) == ["other.md#x", "a.png"]
+    assert _anchors(page) == {"a-page-its-title", "reading-resultsjsonl", "reading-resultsjsonl-1"}
 
 
 def test_the_layout_sections_names_import_from_where_it_puts_them():
