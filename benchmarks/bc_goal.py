@@ -1,7 +1,7 @@
 """BC on TabletopGoal (50 demonstrations per task): success per head type, with and without MCSI,
 each evaluated with the canonical instruction, plain and with ResidualSteering (gamma 1.5).
 
-    python benchmarks/bc_goal.py [--steps 2000] [--out docs/bc_goal.md]
+    python benchmarks/bc_goal.py [--steps 2000] [--out runs/bc_goal.md]
 
 Runs examples/train_bc.py's main() for each configuration, one after the other.
 """
@@ -27,7 +27,7 @@ def main() -> None:
     parser.add_argument("--eval-episodes", type=int, default=10)
     parser.add_argument("--heads", default="gaussian,tokens,flow")
     parser.add_argument("--mcsi-k", type=int, default=8)
-    parser.add_argument("--out", default="docs/bc_goal.md")
+    parser.add_argument("--out", default="runs/bc_goal.md")
     args = parser.parse_args()
     rows = []
     for head in args.heads.split(","):

@@ -1,5 +1,5 @@
-"""Choose the guard of guarded RAS on validation episodes only (issue 20, item 6; the protocol is
-pre-registered in docs/research/regimes.md before any of these episodes ran).
+"""Choose the guard of guarded RAS on validation episodes only (the protocol was pre-registered in
+docs/research/regimes.md before any of these episodes ran).
 
     python benchmarks/guard_validation.py --policy runs/quick/policies/all/base
         [--taus 0.1,0.2,0.3,0.5,1,inf] [--first-init-state 3000] [--episodes 5] [--seed 1]

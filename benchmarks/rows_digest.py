@@ -6,9 +6,7 @@ Prints, per file, the number of rows and a SHA-256 over them: rows sorted by key
 JSON, with ``wall_time`` and ``measures`` (measurements, not results; files from before the
 steering diagnostics have no measures) left out, and so is a key added to the rows later
 (``OPTIONAL_KEYS``, e.g. ``guard``) where it holds its default: a run written before the key
-existed digests like the same run written after. Rows are read as ``read_rows``
-reads them, so a file from before the unsteered training was named ``base`` (``plain``) digests
-like a new one.
+existed digests like the same run written after. Rows are read as ``read_rows`` reads them.
 """
 
 from __future__ import annotations

@@ -40,7 +40,7 @@ OBS_MODES = ("state", "pixels", "state+pixels")
 @dataclass
 class Args:
     suite: str = "goal"  # a suite, a comma-separated list, or "all"
-    head: str = "tokens"  # tokens (the benchmark's, docs/research/training_levers.md row 34) | gaussian | flow
+    head: str = "tokens"  # tokens (the benchmark's: clearly better on Long than the Gaussian) | gaussian | flow
     text_encoder: str = "minilm"  # minilm (frozen) | hashing (trainable)
     null_instruction: str = "token"  # token (learned null, not any text) | empty ("" is the null)
     pointer: bool = True  # attention from the instruction over the state's objects (state obs only)

@@ -37,7 +37,7 @@ class DaggerConfig:
     # episode stalls, and training on them made policies worse, while with half the steps the
     # expert's DAgger did no harm (docs/research/training_levers.md, "Why DAgger made policies worse"). With
     # the tokens head at the full recipe the order reversed: 0 lifted Object by 10 points, 0.5
-    # lowered it (rows 37 and 39). The default stays 0.5 (each beta did better on one head);
+    # lowered it (the same note). The default stays 0.5 (each beta did better on one head);
     # the full preset sets 0.
     beta: float = 0.5
     beta_decay: float = 0.5  # beta of round i (from 0): beta * beta_decay ** i

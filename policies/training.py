@@ -46,7 +46,7 @@ class TrainConfig:
     # and loss stay float32), "auto" does so only on a CPU with native bf16 (AMX or AVX512-BF16).
     # bf16 was 1.16x faster at batch 1024 with the pointer (benchmarks/speed/training.py), but the
     # quick recipe's tokens policy trained in bf16 diverged after 4,500 steps (loss 1.0 -> 2.5,
-    # Origin 2-64% per suite; docs/research/training_levers.md, row 38) where fp32 trains it to 0.7, and a
+    # Origin 2-64% per suite; docs/research/training_levers.md) where fp32 trains it to 0.7, and a
     # default that depended on the CPU trained the same command in another precision elsewhere.
     precision: str = "fp32"  # fp32 | bf16 | auto
     seed: int = 0

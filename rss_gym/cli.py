@@ -383,7 +383,7 @@ def paraphrase(
     "--config",
     "config_path",
     default=None,
-    help="YAML merged over the preset, or a packaged regime's name (flow-untrained, ...; see docs/research/regimes.md)",
+    help="YAML merged over the preset, or a packaged regime's name (flow-untrained, ...; see docs/guide/benchmark.md)",
 )
 @click.option("--name", default=None, help="run name (default: the preset's name)")
 @click.option(
@@ -449,7 +449,7 @@ def benchmark(preset, config_path, name, runs, resume, backend, address, workers
     "--guard",
     default=None,
     type=click.FloatRange(min=0, min_open=True, max=math.inf, max_open=True),
-    help="steer by guarded RAS with this tau (ResidualSteering's guard; docs/research/regimes.md): the steered "
+    help="steer by guarded RAS with this tau (ResidualSteering's guard; docs/guide/steering.md): the steered "
     "gammas' rows are +guarded RAS (& MCSI)",
 )
 @click.option(

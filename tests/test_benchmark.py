@@ -542,7 +542,7 @@ def test_estimate_prints_the_plan_and_runs_nothing(tmp_path):
 
 
 def test_eval_with_a_guard_runs_guarded_ras_as_its_own_method_of_the_checkpoints_training(tiny_run, tmp_path):
-    """``rss-gym eval --guard`` (issue 20, item 6's fifth row): an MCSI checkpoint's steered rows
+    """``rss-gym eval --guard`` (guarded RAS as a method of its own): an MCSI checkpoint's steered rows
     are "+guarded RAS & MCSI", keyed apart from plain RAS, steered differently from it, and
     ``rss-gym compare --against`` measures them from the benchmark run's base on the same cells."""
     from rss_gym.benchmark.compare import Run, render_comparison

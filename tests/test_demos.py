@@ -76,7 +76,7 @@ def test_the_cache_reuses_a_file_only_if_its_experts_and_arguments_are_the_ones_
         cached_demos("goal", tmp_path, 1, noise=0.1, seed=3, workers=1, progress=False)
     assert path.read_bytes() == changed, "nothing the cache did not write is replaced"
 
-    # by these experts, but with states of another layout (a release whose state had other
+    # by these experts, but with states of another layout (a version whose state had other
     # entries): refused before anything trains on states the envs no longer give
     with h5py.File(path, "r+") as f:
         f["data"].attrs["env_args"] = json.dumps(recorded)

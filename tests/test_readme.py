@@ -271,3 +271,18 @@ def test_the_layout_sections_names_import_from_where_it_puts_them():
     assert set(names) <= named  # the layout still lists them
     assert [n for n in named if not hasattr(wrappers, n)] == []
     assert named <= set(wrappers.__all__)
+
+
+def test_every_docs_path_the_code_names_exists():
+    """A docs page named in a comment, a docstring, a help text or a config (``docs/guide/...``)
+    exists: a moved page must take its mentions with it."""
+    sources = [ROOT / "pyproject.toml", ROOT / ".ci" / "run"]
+    for folder in ("rss_gym", "wrappers", "policies", "examples", "benchmarks", "tests"):
+        sources += [p for p in sorted((ROOT / folder).rglob("*")) if p.suffix in (".py", ".yaml", ".sh")]
+    missing = [
+        f"{_name(src)}: {path}"
+        for src in sources
+        for path in re.findall(r"\bdocs/[\w./-]*\w", src.read_text())
+        if not (ROOT / path.split("#")[0]).exists()
+    ]
+    assert missing == []

@@ -273,7 +273,7 @@ def test_write_report_writes_markdown_and_pngs(tmp_path):
     assert "success_by_perturbation_obfuscated" not in report
 
 
-# What a new user hit (issue 22): every cell reported, planned tables only, honest times and words
+# What a new user meets: every cell reported, planned tables only, honest times and words
 
 
 def _eval_rows(run):

@@ -248,7 +248,7 @@ def test_adaptive_mode_falls_back_to_cond_when_the_instruction_says_nothing():
 
 def test_guard_mode_steers_less_as_the_instructions_share_grows():
     # The opposite weighing of adaptive: full steering where the instruction barely moves the
-    # output, none from tau on (docs/research/regimes.md, issue 20's item 6).
+    # output, none from tau on: guarded RAS (docs/guide/steering.md).
     policy = OutsidePolicy()
     o = obs()
     o["state"][: len(o["state"]) // 2] *= 4.0  # larger ||cond||: a smaller share for half the batch

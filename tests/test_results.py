@@ -30,13 +30,6 @@ def test_rows_round_trip_and_are_written_as_sorted_json(tmp_path):
     assert set(json.loads(lines[0])) == {f.name for f in dataclasses.fields(EpisodeRow)}
 
 
-def test_an_old_row_of_training_plain_reads_as_base(tmp_path):
-    path = tmp_path / "results.jsonl"
-    old = {**dataclasses.asdict(row("old")), "training": "plain"}
-    path.write_text(json.dumps(old, sort_keys=True) + "\n")
-    assert read_rows(path) == [row("old")]
-
-
 def test_an_unknown_or_missing_key_is_an_error_naming_it(tmp_path):
     path = tmp_path / "results.jsonl"
     path.write_text(json.dumps({**dataclasses.asdict(row("a")), "colour": "red"}) + "\n")

@@ -33,11 +33,11 @@ def test_a_key_added_to_the_rows_later_leaves_the_digest_of_a_run_as_it_was(tmp_
     # What the digest of this row was before rows had a "guard" (the rows' JSON, sorted, without
     # wall time and measures): docs quote such digests, and adding a key must not change them.
     content = {k: v for k, v in ROW.items() if k != "wall_time"}
-    released = hashlib.sha256((json.dumps(content, sort_keys=True) + "\n").encode()).hexdigest()
-    assert _digest(tmp_path, "before", ROW) == released
-    assert _digest(tmp_path, "after", {**ROW, "guard": None, "measures": {"null_input": 0.0}}) == released
+    before_the_key = hashlib.sha256((json.dumps(content, sort_keys=True) + "\n").encode()).hexdigest()
+    assert _digest(tmp_path, "before", ROW) == before_the_key
+    assert _digest(tmp_path, "after", {**ROW, "guard": None, "measures": {"null_input": 0.0}}) == before_the_key
     # the wall time and measures are not results; a guard, a success or an action digest are
-    assert _digest(tmp_path, "timed", {**ROW, "wall_time": 9.0, "measures": {"null_input": 1.0}}) == released
-    assert _digest(tmp_path, "guarded", {**ROW, "guard": 0.3}) != released
-    assert _digest(tmp_path, "failed", {**ROW, "success": False}) != released
-    assert _digest(tmp_path, "acted", {**ROW, "actions_digest": "0000000000000000"}) != released
+    assert _digest(tmp_path, "timed", {**ROW, "wall_time": 9.0, "measures": {"null_input": 1.0}}) == before_the_key
+    assert _digest(tmp_path, "guarded", {**ROW, "guard": 0.3}) != before_the_key
+    assert _digest(tmp_path, "failed", {**ROW, "success": False}) != before_the_key
+    assert _digest(tmp_path, "acted", {**ROW, "actions_digest": "0000000000000000"}) != before_the_key

@@ -101,7 +101,7 @@ class SteeringRule:
     instruction carries no signal; ``guard=tau`` does the opposite, steering less as the share
     grows and not at all from tau on (gamma_eff = 1 + (gamma - 1) * clamp(1 - share / tau, 0, 1)):
     RAS hurts most where a corrupted instruction moves the output far from the null
-    (docs/research/regimes.md, issue 20's item 6). With gamma at its identity value (1 for ``"null"``, 0 for
+    (docs/results/findings.md; the rule's pre-registration: docs/research/regimes.md). With gamma at its identity value (1 for ``"null"``, 0 for
     ``"cond"``) the output is cond: :meth:`is_identity` tells a call adapter it needs no null.
     """
 

@@ -6,8 +6,8 @@ demos:
   episodes_per_task: 200
 # One DAgger round of the policy's own rollouts (beta 0), 10 per task, then a fresh policy of the
 # same recipe on the demonstrations and those rollouts: on the tokens head it took Object from
-# 89.6% to 99.8% and every suite to >= 96% in two trainings (docs/research/training_levers.md, rows 39 and
-# 39b; beta 0.5 lost Object, row 37). With DAgger each policy trains alone on every core.
+# 89.6% to 99.8% and every suite to >= 96% in two trainings, where a beta-0.5 round lowered
+# Object (docs/research/training_levers.md). With DAgger each policy trains alone on every core.
 dagger: {rounds: 1, episodes_per_task: 10, steps: 30000, mode: retrain, beta: 0.0, beta_decay: 0.5}
 train:
   steps: 30000

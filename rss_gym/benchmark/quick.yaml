@@ -16,7 +16,7 @@ demos:
   cache: runs/demos        # demonstrations are reused across runs from here (null: keep them in the run)
 
 policy:                    # base and MCSI are each ONE policy trained on all the suites together
-  head: tokens             # the main tables' policy: tokens | gaussian | flow (docs/research/training_levers.md, row 34)
+  head: tokens             # the main tables' policy: tokens | gaussian | flow (tokens: Long 94% where the Gaussian did 78.5%; docs/results/findings.md)
   text_encoder: minilm     # minilm (frozen all-MiniLM-L6-v2) | hashing (trainable GRU); docs/research/text_encoders.md
   hidden: 256
   null_instruction: token  # the null of condition dropout and RAS: token (learned, not any text) | empty ("")
@@ -39,7 +39,7 @@ train:
 # doubles the training, which the quick run's time has no room for). On the Gaussian head beta 0
 # (the policy's actions alone) made small policies worse and 0.5 made no clear difference; on the
 # tokens head at the full recipe beta 0 lifted Object by 10 points and 0.5 lowered it
-# (docs/research/training_levers.md, rows 32, 37, 39; full.yaml runs one beta-0 round). For example:
+# (docs/research/training_levers.md; full.yaml runs one beta-0 round). For example:
 #   dagger: {rounds: 1, episodes_per_task: 10, steps: 7000, mode: retrain, beta: 0.0, beta_decay: 0.5}
 dagger: null
 

@@ -44,7 +44,7 @@ def check_cached(path: str | Path, **asked) -> None:
         size = lambda lay: max(s.stop for s in lay.values())  # noqa: E731
         raise ValueError(
             f"{path} holds states of another layout ({size(layout)} entries; this rss-gym's Tabletop state has "
-            f"{size(current)}: another release wrote it); move it away or choose another cache"
+            f"{size(current)}: another version of rss-gym wrote it); move it away or choose another cache"
         )
 
 

@@ -15,8 +15,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-# Old files name the unsteered training kind "plain"; it is "base" now.
-_OLD_TRAININGS = {"plain": "base"}
 OPTIONAL_KEYS = ("actions_digest", "measures", "guard")  # keys added after files were written that lack them
 
 
@@ -69,7 +67,6 @@ class EpisodeRow:
         missing = [n for n in names if n not in data and n not in OPTIONAL_KEYS]
         if unknown or missing:
             raise ValueError(f"not a result row: unknown keys {unknown}, missing keys {missing}")
-        data = {**data, "training": _OLD_TRAININGS.get(data["training"], data["training"])}
         return cls(**data)
 
 

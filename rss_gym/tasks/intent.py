@@ -65,7 +65,3 @@ class Intent:
             return x
 
         return prune(asdict(self))
-
-    @property
-    def is_long(self) -> bool:
-        return bool(self.steps)
