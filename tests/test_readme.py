@@ -184,13 +184,17 @@ CHECKS = {  # page: (the least number of shown values it compares, checks of wha
 }
 
 
-@pytest.mark.parametrize("path", FILES, ids=[_name(p) for p in FILES])
+WITH_BLOCKS = [p for p in FILES if python_blocks(p.read_text())]
+
+
+def test_the_pages_that_show_values_still_have_their_blocks():
+    assert sorted(set(CHECKS) - {_name(p) for p in WITH_BLOCKS}) == []
+
+
+@pytest.mark.parametrize("path", WITH_BLOCKS, ids=[_name(p) for p in WITH_BLOCKS])
 def test_the_python_blocks_run_and_show_what_they_print(path, scratch, monkeypatch):
     blocks = python_blocks(path.read_text())
     least, check = CHECKS.get(_name(path), (0, None))
-    if not blocks:
-        assert not least, f"{_name(path)} lost its Python blocks"
-        pytest.skip(f"{_name(path)} has no Python block")
     monkeypatch.chdir(scratch)
     monkeypatch.setenv("MUJOCO_GL", os.environ.get("MUJOCO_GL", "egl"))
     namespace: dict = {"__name__": "__readme__"}
