@@ -1,15 +1,9 @@
 """Any language env, any policy of the protocol: evaluation and steering beyond the Tabletop suites."""
 
-import hashlib
-import os
-import subprocess
-import sys
-from pathlib import Path
-
 import gymnasium as gym
 import numpy as np
 import pytest
-from benchmark_fixtures.numpy_policy import action_of
+from benchmark_fixtures.numpy_policy import executed_digest, run_eval
 
 from rss_gym.evaluation import evaluate
 from rss_gym.evaluation.env_source import env_source
@@ -17,42 +11,20 @@ from rss_gym.evaluation.results import read_rows
 from rss_gym.policies.protocol import EpisodicPolicy, Policy
 from rss_gym.wrappers import LanguageConditioned
 
-HERE = Path(__file__).resolve().parent
-
-
-def digest(actions: list[np.ndarray]) -> str:
-    h = hashlib.sha256()
-    for a in actions:
-        h.update(np.asarray(a, dtype=np.float32).tobytes())
-    return h.hexdigest()[:16]
-
 
 def test_rss_gym_eval_steers_a_numpy_answering_module_on_fetch_and_reports_a_table_per_env(tmp_path):
     """`rss-gym eval --env` on a Fetch language env and a Tabletop suite, a user's torch module
     that answers numpy, steered at gamma 3: every action the env received is null + 3 (cond - null)."""
     out = tmp_path / "run"
-    args = ["--policy", "benchmark_fixtures.numpy_policy:make", "--env", "rss_gym/FetchPushLang-v0,goal"]
-    args += ["--perturbations", "Origin,Blank", "--gammas", "1.0,3.0", "--episodes", "1", "--workers", "1"]
-    done = subprocess.run(
-        [sys.executable, "-m", "rss_gym.cli", "eval", *args, "--out", str(out), "--device", "cpu"],
-        env={**os.environ, "MUJOCO_GL": "egl", "PYTHONPATH": str(HERE)},
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
-    assert done.returncode == 0, done.stdout + done.stderr
+    run_eval(out, "--env", "rss_gym/FetchPushLang-v0,goal", "--perturbations", "Origin,Blank", "--gammas", "1.0,3.0")
     rows = read_rows(out / "results.jsonl")
     fetch = [r for r in rows if r.suite == "rss_gym/FetchPushLang-v0"]
     regions = env_source("rss_gym/FetchPushLang-v0").tasks
     assert len(fetch) == len(regions) * 2 * 2 and all(r.error is None for r in rows)
     assert {r.task_id for r in fetch} == {f"FetchPush/{name}" for name in regions}
-    null = action_of("")
-    for r in fetch:
-        cond = action_of(r.instruction)
-        executed = null + r.gamma * (cond - null) if r.gamma != 1.0 else cond
-        assert r.actions_digest == digest([np.clip(executed, -1, 1)] * r.steps), r
+    assert all(r.actions_digest == executed_digest(r.instruction, r.gamma, r.steps) for r in fetch)
     steered = [r for r in fetch if r.gamma == 3.0 and r.perturbation == "Origin"]
-    assert steered and all(r.actions_digest != digest([action_of(r.instruction)] * r.steps) for r in steered)
+    assert steered and all(r.actions_digest != executed_digest(r.instruction, 1.0, r.steps) for r in steered)
     report = (out / "report.md").read_text()
     assert "rss_gym/FetchPushLang-v0" in report and "goal" in report
     for env in ("rss_gym/FetchPushLang-v0", "goal"):

@@ -63,42 +63,20 @@ def test_rss_gym_eval_steers_a_users_numpy_module_on_mt10(tmp_path):
     """`rss-gym eval --env` on MT10, a user's torch module that answers numpy, steered at gamma 3:
     every action the env received is null + 3 (cond - null), each task's initial state the same at
     both gammas, and the report has MT10's table."""
-    import hashlib
-    import os
-    import subprocess
     import sys
     from pathlib import Path
 
-    import numpy as np
-
     from rss_gym.evaluation.results import read_rows
 
-    here = Path(__file__).resolve().parent
-    sys.path.insert(0, str(here))
-    from benchmark_fixtures.numpy_policy import action_of
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from benchmark_fixtures.numpy_policy import executed_digest, run_eval
 
     out = tmp_path / "run"
-    args = ["--policy", "benchmark_fixtures.numpy_policy:make", "--env", ENV, "--perturbations", "Origin"]
-    args += ["--gammas", "1.0,3.0", "--episodes", "1", "--workers", "1", "--device", "cpu", "--out", str(out)]
-    done = subprocess.run(
-        [sys.executable, "-m", "rss_gym.cli", "eval", *args],
-        env={**os.environ, "MUJOCO_GL": "egl", "PYTHONPATH": str(here)},
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
-    assert done.returncode == 0, done.stdout + done.stderr
+    run_eval(out, "--env", ENV, "--perturbations", "Origin", "--gammas", "1.0,3.0")
     rows = read_rows(out / "results.jsonl")
     assert len(rows) == 20 and all(r.error is None and r.suite == ENV for r in rows)
     assert {r.task_id for r in rows} == {f"mt10/{name}" for name in mt10_tasks()}
-    null = action_of("")
-    for r in rows:
-        cond = action_of(r.instruction)
-        executed = np.clip(null + r.gamma * (cond - null) if r.gamma != 1.0 else cond, -1, 1)
-        h = hashlib.sha256()
-        for _ in range(r.steps):
-            h.update(executed.astype(np.float32).tobytes())
-        assert r.actions_digest == h.hexdigest()[:16], r
+    assert all(r.actions_digest == executed_digest(r.instruction, r.gamma, r.steps) for r in rows)
     by_task = {}
     for r in rows:
         by_task.setdefault(r.task, set()).add(r.instruction_original)
