@@ -23,7 +23,6 @@ policies, the stable-baselines3 adapter and the openpi / LeRobot adapters follow
   asked again for a slot when its chunk is spent);
 - a torch ``Distribution``: its mean is executed (a ``Categorical``'s most likely value);
 - a mapping with an ``"actions"`` entry holding either of the above (as openpi servers answer);
-- optionally ``(actions, {name: (N,) values})``: per-episode measures recorded in the rows.
 
 Actions are clipped to [-1, 1] before they reach the env.
 
