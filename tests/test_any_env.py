@@ -120,3 +120,14 @@ def test_a_rewrite_table_acts_on_another_envs_own_instructions(tmp_path):
     with pytest.raises(ValueError, match=said[0]):
         run_eval(run, tmp_path / "out2", workers=1, progress=False)
     assert not (tmp_path / "out2").exists()
+
+
+def test_rss_gym_eval_on_a_users_own_env_by_module_and_factory(tmp_path):
+    """`--env module:factory`: a user's env, made in the eval's process from its name."""
+    out = tmp_path / "run"
+    run_eval(out, "--env", "benchmark_fixtures.user_env:make", "--perturbations", "Origin,M4", "--gammas", "1.0,3.0")
+    rows = read_rows(out / "results.jsonl")
+    assert len(rows) == 4 and all(r.error is None and r.suite == "benchmark_fixtures.user_env:make" for r in rows)
+    assert all(r.actions_digest == executed_digest(r.instruction, r.gamma, r.steps) for r in rows)
+    assert all(r.success for r in rows if r.gamma == 3.0 and r.perturbation == "Origin")
+    assert "| benchmark_fixtures.user_env:make |" in (out / "report.md").read_text()
