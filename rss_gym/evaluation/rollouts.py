@@ -32,7 +32,7 @@ class Episode:
     Make it with :func:`episode`, which seeds it from what it is.
     """
 
-    suite: str  # the env's name (rollouts.env_source): a Tabletop suite, a Gymnasium id, module:factory
+    suite: str  # the env's name (see env_source): a Tabletop suite, a Gymnasium id, module:factory
     task: int
     init_state: int
     perturbation: str = "origin"  # a perturbation or composition, e.g. "mask:p=0.2"
