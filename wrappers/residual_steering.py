@@ -21,13 +21,12 @@ import numpy as np
 import torch
 from stable_baselines3.common.base_class import BaseAlgorithm
 
-from rss_gym.wrappers.output_tree import tree_map
+from rss_gym.wrappers.output_tree import first_floating, tree_map
 from rss_gym.wrappers.sb3_steering import SB3Steering
 from rss_gym.wrappers.steering_combine import (
     SteeringOutput,
     SteeringRule,
     batch_size,
-    first_tensor,
     instruction_share,
     null_batch,
     split,
@@ -179,7 +178,7 @@ class ResidualSteering:
     def _note(self, out: Any, b: int | None, null: Any = None) -> None:
         """Keep a step's branches for :attr:`share`: ``out`` of batch 2B (``b``), or cond and ``null``."""
         if self._branches is not None:
-            self._branches.append(split_first(out, b) if b is not None else (first_tensor(out), first_tensor(null)))
+            self._branches.append(split_first(out, b) if b is not None else (first_floating(out), first_floating(null)))
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = False):
         """A stable-baselines3 model's steered ``predict``: the same arguments and result."""

@@ -84,7 +84,7 @@ def null_batch(null: Any, instruction: torch.Tensor) -> torch.Tensor:
 
 def delta_norm(cond: Any, null: Any) -> torch.Tensor | None:
     """||cond - null|| per sample, of the outputs' first floating tensors (None without one)."""
-    c, n = first_tensor(cond), first_tensor(null)
+    c, n = first_floating(cond), first_floating(null)
     return (c - n).flatten(1).norm(dim=1) if c is not None and n is not None and c.dim() > 0 else None
 
 
@@ -190,7 +190,7 @@ class SteeringRule:
         modes it needs both branches, to weigh each sample."""
         weight = None
         if self.weighs_samples and cond is not None:
-            ratio = instruction_share([(first_tensor(cond), first_tensor(null))])
+            ratio = instruction_share([(first_floating(cond), first_floating(null))])
             if ratio is not None:
                 raw = ratio / self.adaptive if self.adaptive is not None else 1.0 - ratio / self.guard
                 weight = raw.clamp(0.0, 1.0)
@@ -315,15 +315,9 @@ def _halves(x: Any, b: int) -> tuple[Any, Any]:
     return x[:b], x[b:]
 
 
-def first_tensor(x: Any) -> torch.Tensor | None:
-    """The first floating tensor in an output (a distribution's mean or logits; a numpy array as
-    a tensor sharing its memory)."""
-    return first_floating(x)
-
-
 def split_first(out: Any, b: int) -> tuple[torch.Tensor | None, torch.Tensor | None]:
     """The cond and null halves of the first floating tensor of an output of batch 2B (views)."""
-    t = first_tensor(out)
+    t = first_floating(out)
     if t is None or t.dim() == 0 or t.shape[0] != 2 * b:
         return None, None
     return t[:b], t[b:]
@@ -345,7 +339,7 @@ def instruction_share(branches: list[tuple[torch.Tensor | None, torch.Tensor | N
 
 def batch_size(x: Any) -> int | None:
     """The batch size of an output: the first dimension of its first floating tensor."""
-    t = first_tensor(x)
+    t = first_floating(x)
     return None if t is None or t.dim() == 0 else t.shape[0]
 
 

@@ -36,8 +36,7 @@ from rss_gym.language import GrammarTeacher
 from rss_gym.policies import PolicyConfig, build_policy
 from rss_gym.tasks import tasks
 from rss_gym.wrappers import ResidualSteering
-from rss_gym.wrappers.output_tree import rebuilt
-from rss_gym.wrappers.steering_combine import first_tensor
+from rss_gym.wrappers.output_tree import first_floating, rebuilt
 
 STATE_DIM = 84
 IMAGE_SIZE = (128, 128)
@@ -95,7 +94,7 @@ def inference(repeats: int, threads: int) -> dict[str, float]:
             doubled["instruction"] = obs["instruction"] + [policy.null_instruction] * b
 
             def floor(b=b, doubled=doubled):
-                x = first_tensor(policy(doubled))
+                x = first_floating(policy(doubled))
                 return torch.lerp(x[b:], x[:b], 1.5)
 
             def flow_floor(b=b, doubled=doubled):
