@@ -9,7 +9,8 @@ Rows (median over repeats; Goal under mask p=0.4, 10 envs in lockstep):
   evaluate()        the Python API with the quick preset's base policy (``--policy DIR``: a
                     trained one, e.g. runs/quick/policies/all/base; default: the same
                     architecture untrained, the tokens head over MiniLM, whose episodes run to
-                    the step limit), plain and steered (gamma 1.5)
+                    the step limit), plain and steered (gamma 1.5), its envs stepped in one
+                    thread and in its default of one thread per core
   + 2 workers       the benchmark's local backend (execute) on both cores, steered policy,
                     --pool-episodes episodes including the start-up of the two spawned processes
 """
@@ -56,12 +57,12 @@ def harness_rate(act, specs, pool) -> tuple[float, float]:
     return len(results) / seconds, sum(r.steps for r in results) / seconds
 
 
-def evaluate_rate(policy, suite: str, episodes: int, gamma: float) -> tuple[float, float]:
+def evaluate_rate(policy, suite: str, episodes: int, gamma: float, threads: int | None) -> tuple[float, float]:
     """Episodes and env steps per second of ``evaluate()`` (its env making included, as a user meets it)."""
     tasks = len(rss_gym.tasks(suite))
     start = time.perf_counter()
     rows = evaluate(policy, suite, episodes_per_task=max(1, episodes // tasks), perturbation="mask",
-                    perturbation_params={"p": 0.4}, num_envs=10, gamma=gamma)  # fmt: skip
+                    perturbation_params={"p": 0.4}, num_envs=10, gamma=gamma, env_threads=threads)  # fmt: skip
     seconds = time.perf_counter() - start
     return len(rows) / seconds, sum(r.steps for r in rows) / seconds
 
@@ -85,6 +86,7 @@ def main() -> None:
     else:
         policy = build_policy(policy_config(load_config(preset="quick"), "tokens", state_dim)).eval()
     pool = EnvPool()
+    cores = len(os.sched_getaffinity(0))
     zero = lambda batch: np.zeros((len(batch["instruction"]), 4))  # noqa: E731
     rows: dict[str, list[tuple[float, float]]] = {}
     run_episodes(zero, specs[:10], num_envs=10, pool=pool)  # make the pool's envs before timing
@@ -95,12 +97,11 @@ def main() -> None:
             raw = raw_env_rate(s.env_id, steps)
             rows.setdefault("raw env (1 process)", []).append((raw / s.max_episode_steps, raw))
             rows.setdefault("harness, no-op policy", []).append(harness_rate(zero, specs, pool))
-            rows.setdefault("evaluate(), quick base policy", []).append(
-                evaluate_rate(policy, s.name, args.episodes, 1.0)
-            )
-            rows.setdefault("evaluate(), quick base policy, steered", []).append(
-                evaluate_rate(policy, s.name, args.episodes, 1.5)
-            )
+            for threads, where in ((1, "1 env thread"), (None, f"{cores} env threads")):
+                for gamma, steered in ((1.0, ""), (1.5, ", steered")):
+                    rows.setdefault(f"evaluate(), quick base policy{steered}, {where}", []).append(
+                        evaluate_rate(policy, s.name, args.episodes, gamma, threads)
+                    )
             with ResultsLog(os.path.join(tmp, f"r{_}.jsonl")) as log:
                 start = time.perf_counter()
                 execute(units, log, workers=2, progress=False)
@@ -113,11 +114,11 @@ def main() -> None:
     print(
         f"suite {s.name}: {s.max_episode_steps} steps per episode, {args.episodes} episodes, median of {args.repeats}"
     )
-    print(f"| {'configuration':<46} | episodes/s | steps/s | vs raw env |")
-    print(f"|{'-' * 48}|-----------:|--------:|-----------:|")
+    print(f"| {'configuration':<60} | episodes/s | steps/s | vs raw env |")
+    print(f"|{'-' * 62}|-----------:|--------:|-----------:|")
     for name, vals in rows.items():
         eps, sps = statistics.median(v[0] for v in vals), statistics.median(v[1] for v in vals)
-        print(f"| {name:<46} | {eps:10.2f} | {sps:7.0f} | {sps / raw_sps:9.2f}x |")
+        print(f"| {name:<60} | {eps:10.2f} | {sps:7.0f} | {sps / raw_sps:9.2f}x |")
 
 
 if __name__ == "__main__":

@@ -51,6 +51,13 @@ class EnvSource:
     def multi_task(self) -> bool:
         return self.suite is not None or len(self.tasks) > 1
 
+    @property
+    def own(self) -> bool:
+        """Whether it is one of rss-gym's own envs (a Tabletop suite or an ``rss_gym/`` id): each
+        instance holds its own MuJoCo model and data, so instances step safely in parallel threads
+        (MuJoCo releases the GIL while it steps). A user's env is not assumed to."""
+        return self.suite is not None or (self.env_id or "").startswith("rss_gym/")
+
     def make(
         self, obs_mode: str = "state", image_size: int | tuple[int, int] = 128, wrist_camera: bool = False
     ) -> gym.Env:

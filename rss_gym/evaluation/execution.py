@@ -27,6 +27,7 @@ from rss_gym.evaluation.labels import PERTURBATION_LABELS
 from rss_gym.evaluation.policy_source import Actor, load_actor
 from rss_gym.evaluation.results import EpisodeRow, ResultsLog
 from rss_gym.evaluation.rollouts import ActFn, EnvPool, EpisodeResult, run_episodes
+from rss_gym.evaluation.rollouts import env_threads as env_threads_for
 from rss_gym.evaluation.units import PolicyEpisode, Unit, cell_episodes, chunked
 from rss_gym.language.registry import format_spec, parse_spec
 
@@ -35,9 +36,14 @@ _worker: dict[str, Any] = {"actors": {}, "pools": {}}  # pools by (obs_mode, ima
 
 
 def run_unit(
-    unit: Unit, act: ActFn | None = None, pool: EnvPool | None = None, device: str | None = None
+    unit: Unit,
+    act: ActFn | None = None,
+    pool: EnvPool | None = None,
+    device: str | None = None,
+    env_threads: int = 1,
 ) -> list[EpisodeRow]:
-    """Run one unit's episodes (one torch thread, seeded by the unit's id) and return their rows.
+    """Run one unit's episodes (one torch thread, seeded by the unit's id; the envs stepped in
+    ``env_threads`` threads) and return their rows.
 
     Without ``act`` the policy is ``unit.source``, loaded once per process (on ``device``) and
     steered at ``unit.gamma``; with it, ``act`` runs as it is (``evaluate()``'s in-process policy).
@@ -56,7 +62,9 @@ def run_unit(
         with torch.random.fork_rng():
             torch.manual_seed(zlib.crc32(unit.id.encode()))
             specs = [e.episode for e in unit.episodes]
-            results = run_episodes(act, specs, num_envs=len(specs), pool=pool, rewrites=unit.rewrites)
+            results = run_episodes(
+                act, specs, num_envs=len(specs), pool=pool, rewrites=unit.rewrites, env_threads=env_threads
+            )
     finally:
         torch.set_num_threads(threads)
     return [episode_row(unit, e, r) for e, r in zip(unit.episodes, results, strict=True)]
@@ -112,6 +120,7 @@ def evaluate(
     progress: bool = False,
     gamma: float = 1.0,
     device: str | torch.device | None = None,
+    env_threads: int | None = None,
 ) -> list[EpisodeRow]:
     """Run ``policy`` on initial states 0..episodes_per_task-1 of ``tasks`` (default: all) of
     ``env`` under ``perturbation``; one row per episode.
@@ -123,6 +132,9 @@ def evaluate(
     (``"rss_gym/MetaWorldMT10Lang-v0"``), or a callable of no arguments returning such an env
     (e.g. your env wrapped in ``LanguageConditioned``). The env's ``obs_mode`` and ``image_size``
     default to what the policy declares (``obs_keys``: state, ``image``, ``wrist_image``).
+    ``env_threads`` threads step the envs (default: one per core for rss-gym's own envs without
+    cameras, else 1; see :func:`~rss_gym.evaluation.rollouts.env_threads`); the rows do not
+    depend on it.
 
     The episodes are made and run as ``rss-gym eval`` and the benchmark make and run theirs (one
     seed per episode from its full spec, :func:`run_unit` on lockstep batches of ``num_envs``), so
@@ -145,11 +157,12 @@ def evaluate(
     mode, size, wrist = actor.observation
     act = actor.lockstep_fn(g)
     pool = EnvPool(obs_mode or mode, image_size or size, wrist)
+    threads = env_threads_for(env_threads, pool, [source.name])
     rows: list[EpisodeRow] = []
     try:
         with tqdm(total=len(episodes), disable=not progress, desc="eval", unit="ep") as bar:
             for unit in units:
-                rows += run_unit(unit, act, pool)
+                rows += run_unit(unit, act, pool, env_threads=threads)
                 bar.update(len(unit.episodes))
     finally:
         pool.close()

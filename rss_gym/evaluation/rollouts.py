@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import hashlib
+import os
 import time
 import traceback
 import zlib
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -94,6 +96,25 @@ class EnvPool:
         self._all, self._free = [], {}
 
 
+def env_threads(requested: int | None, pool: EnvPool, suites: Sequence[str]) -> int:
+    """How many threads step ``pool``'s envs of ``suites``: ``requested``, or by default (None)
+    one per core for rss-gym's own envs without cameras (MuJoCo releases the GIL while it steps,
+    so their steps run in parallel) and 1 for anything else (a user's env is not assumed to be
+    thread-safe; pass a number to say it is)."""
+    cameras = pool.obs_mode != "state" or pool.wrist_camera
+    if requested is None:
+        own = all(env_source(s).own for s in suites)
+        return len(os.sched_getaffinity(0)) if own and not cameras else 1
+    if not isinstance(requested, int) or requested < 1:
+        raise ValueError(f"env_threads={requested!r}: give a number of threads >= 1, or None for the default")
+    if requested > 1 and cameras:
+        raise ValueError(
+            f"env_threads={requested} with obs_mode {pool.obs_mode!r}: envs that render step in one thread (a "
+            "renderer's GL context belongs to the thread that made it); use env_threads=1"
+        )
+    return requested
+
+
 def _error(e: BaseException) -> str:
     """The exception and where it was raised (its innermost frame), on one line."""
     frames = traceback.extract_tb(e.__traceback__)
@@ -109,6 +130,7 @@ def run_episodes(
     on_result: Callable[[Episode, EpisodeResult], None] | None = None,
     progress: bool = False,
     rewrites: dict | None = None,
+    env_threads: int = 1,
 ) -> list[EpisodeResult]:
     """Run ``act`` (a batch of observations -> (N, action_dim) actions) on ``specs``, in order.
 
@@ -123,6 +145,9 @@ def run_episodes(
     batch), so the same list gives the same results. An exception in an episode's env, or in
     the policy call, ends the episodes it touches with ``error`` set and ``success=False``.
     ``rewrites`` are rewrite tables by source name, for specs of the ``rewrite`` perturbation.
+    ``env_threads`` > 1 steps the envs of a step in that many threads (see :func:`env_threads`);
+    each env's episode is what it would be in one thread, since each env only sees its own
+    actions and the batch, episode starts and results are made in slot order as before.
     Returns one result per spec, in the order of ``specs``.
     """
     own_pool = pool is None
@@ -176,50 +201,69 @@ def run_episodes(
             slots[i].update(obs=obs, info=info)
             return
 
-    for i in range(len(slots)):
-        start(i)
-    while any(s is not None for s in slots):
-        asking = [i for i, s in enumerate(slots) if s is not None and not s["queue"]]
-        if asking:
-            first = slots[asking[0]]["obs"]
-            batch = {"instruction": [slots[i]["obs"]["instruction"] for i in asking]}
-            for key in first:
-                if key != "instruction":
-                    batch[key] = np.stack([slots[i]["obs"][key] for i in asking])
-            batch["slot"] = np.array(asking)
-            try:
-                out = act(batch)
-                measures = {}
-                if isinstance(out, tuple):
-                    out, measures = out
-                actions = np.asarray(out)
-            except Exception as e:  # noqa: BLE001 - the policy failed on this batch: end its episodes
-                message = _error(e)
-                for i in asking:
-                    finish(i, False, slots[i]["obs"]["instruction"], message)
-                    start(i)
-                continue
-            for j, i in enumerate(asking):
-                slots[i]["queue"] = list(actions[j]) if actions.ndim == 3 else [actions[j]]
-                for name, values in measures.items():
-                    total, n = slots[i]["measures"].get(name, (0.0, 0))
-                    slots[i]["measures"][name] = (total + float(values[j]), n + 1)
-        for i, s in enumerate(slots):
-            if s is None:
-                continue
+    def step_envs(share: list[int]) -> list[Any]:
+        """Each env of ``share`` stepped with its next action: what it returned, or what it raised."""
+        out: list[Any] = []
+        for i in share:
+            s = slots[i]
             action = s["queue"].pop(0)
             s["digest"].update(np.asarray(action, dtype=np.float32).tobytes())
             try:
-                obs, _, terminated, truncated, info = s["env"].step(action)
-            except Exception as e:  # noqa: BLE001
-                finish(i, False, s["obs"]["instruction"], _error(e))
-                start(i)
-                continue
-            s["steps"] += 1
-            s["obs"], s["info"] = obs, info
-            if terminated or truncated:
-                finish(i, bool(info["is_success"]), obs["instruction"])
-                start(i)
+                out.append(s["env"].step(action))
+            except Exception as e:  # noqa: BLE001 - recorded in the episode's row
+                out.append(e)
+        return out
+
+    # threads start only when a step is first shared out (never with env_threads=1)
+    with ThreadPoolExecutor(env_threads, thread_name_prefix="env") as threads:
+        for i in range(len(slots)):
+            start(i)
+        while any(s is not None for s in slots):
+            asking = [i for i, s in enumerate(slots) if s is not None and not s["queue"]]
+            if asking:
+                first = slots[asking[0]]["obs"]
+                batch = {"instruction": [slots[i]["obs"]["instruction"] for i in asking]}
+                for key in first:
+                    if key != "instruction":
+                        batch[key] = np.stack([slots[i]["obs"][key] for i in asking])
+                batch["slot"] = np.array(asking)
+                try:
+                    out = act(batch)
+                    measures = {}
+                    if isinstance(out, tuple):
+                        out, measures = out
+                    actions = np.asarray(out)
+                except Exception as e:  # noqa: BLE001 - the policy failed on this batch: end its episodes
+                    message = _error(e)
+                    for i in asking:
+                        finish(i, False, slots[i]["obs"]["instruction"], message)
+                        start(i)
+                    continue
+                for j, i in enumerate(asking):
+                    slots[i]["queue"] = list(actions[j]) if actions.ndim == 3 else [actions[j]]
+                    for name, values in measures.items():
+                        total, n = slots[i]["measures"].get(name, (0.0, 0))
+                        slots[i]["measures"][name] = (total + float(values[j]), n + 1)
+            active = [i for i, s in enumerate(slots) if s is not None]
+            if env_threads == 1 or len(active) < 2:
+                outcomes = step_envs(active)
+            else:  # the slots in contiguous shares, one per thread
+                parts = min(env_threads, len(active))
+                bounds = [len(active) * k // parts for k in range(parts + 1)]
+                shares = [active[a:b] for a, b in zip(bounds, bounds[1:], strict=False)]
+                outcomes = [o for part in threads.map(step_envs, shares) for o in part]
+            for i, out in zip(active, outcomes, strict=True):
+                s = slots[i]
+                if isinstance(out, BaseException):
+                    finish(i, False, s["obs"]["instruction"], _error(out))
+                    start(i)
+                    continue
+                obs, _, terminated, truncated, info = out
+                s["steps"] += 1
+                s["obs"], s["info"] = obs, info
+                if terminated or truncated:
+                    finish(i, bool(info["is_success"]), obs["instruction"])
+                    start(i)
     bar.close()
     if own_pool:
         pool.close()
