@@ -63,9 +63,9 @@ class SlotPointer(nn.Module):
         entries = entries * present.unsqueeze(-1)
         keys = self.key(entries) + self.identity
         q = self.query(query).view(-1, self.heads, self.dim)
-        logits = torch.einsum("bhd,bsd->bhs", q, keys) / self.dim**0.5
+        logits = q @ keys.transpose(1, 2) / self.dim**0.5  # (B, heads, S); matmul: einsum's bmm, less dispatch
         weights = logits.masked_fill(~present.unsqueeze(1), -1e9).softmax(-1)
-        return torch.einsum("bhs,bsw->bhw", weights, entries).flatten(1)
+        return (weights @ entries).flatten(1)
 
 
 class ImageEncoder(nn.Module):

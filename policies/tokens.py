@@ -18,7 +18,8 @@ class TokenPolicy(LanguagePolicy):
 
     def forward(self, obs) -> Independent:
         logits = self.head(self.features(obs)).view(-1, self.config.action_dim, self.config.bins)
-        return Independent(Categorical(logits=logits), 1)
+        # unvalidated: logits from the network are always valid, and the checks cost more than the head at batch 1
+        return Independent(Categorical(logits=logits, validate_args=False), 1, validate_args=False)
 
     def tokenize(self, actions: torch.Tensor) -> torch.Tensor:
         return torch.bucketize(actions.clamp(-1, 1), (self.centers[1:] + self.centers[:-1]) / 2)
