@@ -7,6 +7,17 @@ import gymnasium as gym
 from rss_gym.tasks import suite, suites
 
 FETCH = ("FetchReach", "FetchPush", "FetchPickAndPlace", "FetchSlide")
+# LIBERO's suites (optional extra: rss_gym/envs/libero, imported only when one is made): id and
+# step limit, the policy steps after the 10 wait steps done in reset. 220 / 280 / 300 / 520 are
+# openpi's and OpenVLA's LIBERO evaluations (each over its suite's longest training demonstration:
+# 193, 254, 270, 505 steps); LIBERO-90's 400 is openpi's and LeRobot's (longest demonstration 373).
+LIBERO_SUITES = {
+    "libero_spatial": ("rss_gym/LiberoSpatial-v0", 220),
+    "libero_object": ("rss_gym/LiberoObject-v0", 280),
+    "libero_goal": ("rss_gym/LiberoGoal-v0", 300),
+    "libero_10": ("rss_gym/Libero10-v0", 520),
+    "libero_90": ("rss_gym/Libero90-v0", 400),
+}
 
 
 def register_envs() -> None:
@@ -42,3 +53,11 @@ def register_envs() -> None:
             entry_point="rss_gym.envs.metaworld.env:MetaWorldMT10LangEnv",
             max_episode_steps=500,
         )
+    for name, (env_id, limit) in LIBERO_SUITES.items():
+        if env_id not in gym.registry:
+            gym.register(
+                id=env_id,
+                entry_point="rss_gym.envs.libero.env:LiberoEnv",
+                kwargs={"suite": name},
+                max_episode_steps=limit,
+            )

@@ -32,10 +32,10 @@ def _outcomes(rows):
 def test_two_env_threads_give_the_rows_of_one_thread():
     state_dim = gym.make("rss_gym/TabletopGoal-v0").observation_space["state"].shape[0]
     policy = StateFeedback(state_dim)
+    mask = {"perturbation": "mask", "perturbation_params": {"p": 0.4}}
     runs = {
-        threads: evaluate(policy, "goal", tasks=[0, 3], episodes_per_task=4, perturbation="mask",
-                          perturbation_params={"p": 0.4}, num_envs=5, env_threads=threads)  # fmt: skip
-        for threads in (1, 2, 3)
+        t: evaluate(policy, "goal", tasks=[0, 3], episodes_per_task=4, num_envs=5, env_threads=t, **mask)
+        for t in (1, 2, 3)
     }
     assert len({len(set(r.actions_digest for r in rows)) for rows in runs.values()}) == 1
     assert len(set(r.actions_digest for r in runs[1])) == 8  # each episode its own actions

@@ -12,7 +12,10 @@ env rss-gym registers, and a user's own env wrapped in ``LanguageConditioned``. 
   and so is the same under every perturbation too. An env with several tasks lists them as
   ``task_names`` (an attribute of the env or one of its wrappers) and takes
   ``reset(options={"task": t})``, as rss-gym's Fetch, Kitchen and MT10 envs do; any other env
-  is one task, 0.
+  is one task, 0. An env that ships fixed initial states (it has ``init_state_count``, as
+  rss-gym's LIBERO envs do) starts state ``k`` as ``reset(options={"task": t, "init_state": k})``,
+  as openpi's and LeRobot's LIBERO evaluations start theirs;
+- LIBERO's suites go by their own names too (``"libero_goal"``: ``rss_gym/LiberoGoal-v0``).
 
 >>> env_source("goal").name, env_source("rss_gym/TabletopGoal-v0").name
 ('goal', 'goal')
@@ -29,6 +32,7 @@ import gymnasium as gym
 from gymnasium import spaces
 
 from rss_gym.evaluation.module_attr import import_attr
+from rss_gym.registration import LIBERO_SUITES
 from rss_gym.tasks import suite as get_suite
 from rss_gym.tasks import suites
 from rss_gym.tasks import tasks as get_tasks
@@ -46,6 +50,7 @@ class EnvSource:
     tasks: tuple[str, ...]  # one name (or instruction) per task index
     suite: str | None = None  # the Tabletop suite, whose initial states are fixed by reset options
     env_id: str | None = None  # a Gymnasium id, made with gym.make
+    init_states: bool = False  # the env ships fixed initial states, chosen by reset(options={"init_state": k})
 
     @property
     def multi_task(self) -> bool:
@@ -77,6 +82,8 @@ class EnvSource:
         if self.suite is not None:
             return episode_seed, {"task": task, "init_state": init_state}, None
         seed = zlib.crc32(f"{self.name}/{task}/{init_state}".encode())
+        if self.init_states:
+            return seed, {"task": task, "init_state": init_state}, episode_seed
         return seed, ({"task": task} if self.multi_task else None), episode_seed
 
     def instructions(self, starts: list[tuple[int, int]]) -> list[str]:
@@ -134,7 +141,9 @@ def env_source(env: str) -> EnvSource:
     if env in tabletop or env.lower().removeprefix("tabletop") in suites():
         name = tabletop.get(env, env.lower().removeprefix("tabletop"))
         return EnvSource(name, tuple(t.instruction for t in get_tasks(name)), suite=name)
-    if env in _factories:
+    if env in LIBERO_SUITES:
+        source = EnvSource(env, (), env_id=LIBERO_SUITES[env][0])
+    elif env in _factories:
         source = EnvSource(env, ())
     elif env in gym.registry:
         source = EnvSource(env, (), env_id=env)
@@ -142,7 +151,7 @@ def env_source(env: str) -> EnvSource:
         source = EnvSource(env, ())
     else:
         raise ValueError(
-            f"unknown env {env!r}; give a Tabletop suite {suites()}, a registered Gymnasium id "
+            f"unknown env {env!r}; give a Tabletop suite {suites()}, a LIBERO suite {list(LIBERO_SUITES)}, a registered Gymnasium id "
             f"(rss-gym's: {_registered_ids()}) or module:factory for your own env"
         )
     probe = source.make()
@@ -152,9 +161,13 @@ def env_source(env: str) -> EnvSource:
             names = tuple(probe.get_wrapper_attr("task_names"))
         except AttributeError:
             names = ("",)
+        try:
+            fixed = callable(probe.get_wrapper_attr("init_state_count"))
+        except AttributeError:
+            fixed = False
     finally:
         probe.close()
-    return EnvSource(source.name, names, env_id=source.env_id)
+    return EnvSource(source.name, names, env_id=source.env_id, init_states=fixed)
 
 
 def check_language_env(env: gym.Env, name: str) -> None:

@@ -1,0 +1,287 @@
+"""LiberoEnv: a LIBERO suite (hf-libero's robosuite tasks), the instruction in the observation."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import threading
+import zlib
+from collections.abc import Iterator
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from rss_gym.envs.libero.object_state import ObjectLayout, object_layout, read_object_state
+from rss_gym.envs.libero.offline_import import import_libero
+from rss_gym.envs.libero.suites import LiberoTask, check_suite, init_states, suite_tasks
+from rss_gym.envs.task_choice import task_index
+from rss_gym.instruction_space import instruction_space, sanitize_instruction
+from rss_gym.language import parse_instruction
+
+OBS_MODES = ("state", "pixels", "state+pixels")
+# The field's wait after an initial state is set (openpi's and LeRobot's LIBERO evaluations):
+# objects settle while the arm holds still with the gripper open.
+WAIT_STEPS = 10
+NO_OP = np.array([0, 0, 0, 0, 0, 0, -1], dtype=np.float64)
+#: the 8-D proprioception every LIBERO VLA reads (openpi's LIBERO example, LeRobot's processor)
+PROPRIO_LAYOUT = {"eef_pos": slice(0, 3), "eef_axis_angle": slice(3, 6), "gripper_qpos": slice(6, 8)}
+AGENTVIEW, WRIST = "agentview", "robot0_eye_in_hand"
+_GLOBAL_NUMPY = threading.Lock()
+
+
+@contextlib.contextmanager
+def seeded_global_numpy(seed: int) -> Iterator[None]:
+    """numpy's global generator seeded with ``seed``, and put back as it was afterwards. LIBERO
+    places its scenes with it (when an env is built and at each reset); one env at a time, as
+    the envs of a process may reset in parallel threads."""
+    with _GLOBAL_NUMPY:
+        state = np.random.get_state()
+        try:
+            np.random.seed(seed)
+            yield
+        finally:
+            np.random.set_state(state)
+
+
+class LiberoEnv(gym.Env):
+    """A LIBERO suite: ``"libero_spatial"``, ``"libero_object"``, ``"libero_goal"``, ``"libero_10"``
+    or ``"libero_90"``, with LIBERO's own tasks, initial states and success predicate.
+
+    Observation: ``"instruction"`` (the task's LIBERO language), and by ``obs_mode``
+    (``"state"``, ``"pixels"``, ``"state+pixels"``) ``"state"``: float32, end-effector position
+    (3), its orientation as an axis-angle (3) and the two finger joints (2), as openpi's and
+    LeRobot's LIBERO evaluations build it (:data:`PROPRIO_LAYOUT`); with ``object_states=True``
+    followed by every movable object's position and quaternion and each fixture's pose and joints
+    (``state_layout`` names the slices, :mod:`rss_gym.envs.libero.object_state`); ``"image"``
+    (agentview) and with ``wrist_camera=True`` ``"wrist_image"`` (eye-in-hand), uint8
+    ``image_size`` RGB, turned 180 degrees as LeRobot and openpi turn them (``[::-1, ::-1]``).
+    Without pixels the scene has no offscreen renderer at all.
+
+    Action: 7-D in [-1, 1], LIBERO's OSC_POSE at 20 Hz (delta position, delta axis-angle, gripper:
+    -1 opens, +1 closes). ``reset(options={"task": t, "init_state": k})`` picks the task (index,
+    name or language) and the k-th of its shipped initial states; by default ``task`` (else one
+    drawn by the seed) and an initial state drawn by the seed. After the state is set the arm
+    waits :data:`WAIT_STEPS` steps with ``[0, 0, 0, 0, 0, 0, -1]`` inside ``reset``, as the field's
+    evaluations do. The fixtures' placement, which LIBERO draws from numpy's global generator
+    at each reset and the initial states do not hold, is drawn from a seed of (suite, task,
+    initial state), so an initial state is the same scene every time (numpy's global state is
+    left as it was). ``info["is_success"]`` is LIBERO's own success predicate, and the episode
+    ends there. ``assets`` names LIBERO's asset folder (else ``$RSS_GYM_LIBERO_ASSETS``, hf-libero's
+    own or the ``libero`` extra's asset packages).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+
+    def __init__(
+        self,
+        suite: str = "libero_goal",
+        task: int | str | None = None,
+        obs_mode: str = "state",
+        image_size: int | tuple[int, int] = 128,
+        wrist_camera: bool = False,
+        object_states: bool = False,
+        assets: str | os.PathLike | None = None,
+        render_mode: str | None = None,
+        render_size: tuple[int, int] = (256, 256),
+    ):
+        self.suite = check_suite(suite)
+        if obs_mode not in OBS_MODES:
+            raise ValueError(f"unknown obs_mode {obs_mode!r}; valid obs modes: {list(OBS_MODES)}")
+        if object_states and "state" not in obs_mode:
+            raise ValueError(
+                f"object_states=True extends 'state', which obs_mode {obs_mode!r} has not; use 'state' or 'state+pixels'"
+            )
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}")
+        import_libero(assets)
+        self.tasks: tuple[LiberoTask, ...] = suite_tasks(suite)
+        self.obs_mode, self.render_mode, self.render_size = obs_mode, render_mode, tuple(render_size)
+        self.image_size = (image_size, image_size) if isinstance(image_size, int) else tuple(image_size)
+        self.cameras = ((AGENTVIEW, WRIST) if wrist_camera else (AGENTVIEW,)) if "pixels" in obs_mode else ()
+        self.fixed_task = None if task is None else self._task_index(task)
+
+        self.objects: ObjectLayout | None = object_layout(suite) if object_states else None
+        self.state_layout = dict(PROPRIO_LAYOUT)
+        if self.objects is not None:
+            self.state_layout.update({k: slice(8 + s.start, 8 + s.stop) for k, s in self.objects.slices.items()})
+        obs_spaces: dict[str, spaces.Space] = {"instruction": instruction_space()}
+        if "state" in obs_mode:
+            size = 8 + (self.objects.size if self.objects is not None else 0)
+            obs_spaces["state"] = spaces.Box(-np.inf, np.inf, (size,), np.float32)
+        for key, camera in (("image", AGENTVIEW), ("wrist_image", WRIST)):
+            if camera in self.cameras:
+                obs_spaces[key] = spaces.Box(0, 255, (*self.image_size, 3), np.uint8)
+        self.observation_space = spaces.Dict(obs_spaces)
+        self.action_space = spaces.Box(-1.0, 1.0, (7,), np.float32)
+
+        self.task = self.tasks[self.fixed_task or 0]
+        self.instruction = self._instruction(self.task)
+        self.init_state: int | None = None
+        self._libero = None  # hf-libero's ControlEnv of self.task, made at the first reset
+        self._libero_task: LiberoTask | None = None
+        self._renders = bool(self.cameras) or render_mode is not None
+        self._render_thread: int | None = None  # the thread whose EGL context renders the scene
+
+    @property
+    def task_names(self) -> list[str]:
+        """The tasks ``reset(options={"task": i})`` chooses from: LIBERO's task names."""
+        return [t.name for t in self.tasks]
+
+    @property
+    def task_description(self) -> str:
+        """The current task as a string, as LeRobot's env tooling reads it."""
+        return self.instruction
+
+    def init_state_count(self, task: int | str | None = None) -> int:
+        """How many initial states LIBERO ships for ``task`` (default: the current one)."""
+        return len(
+            init_states(self.tasks[self._task_index(task) if task is not None else self.task.index].init_states_file)
+        )
+
+    def _task_index(self, task: int | str) -> int:
+        if isinstance(task, str) and task not in self.task_names:
+            # LIBERO-90 says some instructions in several scenes: a language names a task only if it is one
+            named = [t.name for t in self.tasks if task in (t.language, t.bddl_language)]
+            if len(named) > 1:
+                raise ValueError(f"{self.suite} task {task!r} is ambiguous: it is the instruction of {named}; name one")
+        return task_index(task, {t.name: [t.language, t.bddl_language] for t in self.tasks}, self.suite)
+
+    def _instruction(self, task: LiberoTask) -> str:
+        return sanitize_instruction(task.language, self.observation_space["instruction"])
+
+    def _make_libero(self, task: LiberoTask):
+        """hf-libero's env of ``task``: robosuite's, with an offscreen renderer only for cameras or
+        rendering, soft resets (see :meth:`_reset_libero`) and no done of its own (the TimeLimit
+        of the registration ends episodes)."""
+        from libero.libero.envs.env_wrapper import ControlEnv
+
+        height, width = self.image_size
+        return ControlEnv(
+            bddl_file_name=str(task.bddl_file),
+            use_camera_obs=bool(self.cameras),
+            has_offscreen_renderer=self._renders,
+            camera_names=list(self.cameras) or [AGENTVIEW],
+            camera_heights=height,
+            camera_widths=width,
+            ignore_done=True,
+            hard_reset=False,
+        )
+
+    def _reset_libero(self, task: LiberoTask, k: int) -> dict:
+        """Start initial state ``k`` of ``task`` and wait: robosuite's observation after the wait."""
+        camera_obs = [f"{c}_image" for c in self.cameras]
+        if self._libero_task != task or (self._renders and self._render_thread != threading.get_ident()):
+            self.close()
+            with seeded_global_numpy(0):  # building the scene draws a placement too, redrawn below
+                self._libero, self._libero_task = self._make_libero(task), task
+            self._render_thread = threading.get_ident()
+        env, robosuite_env = self._libero, self._libero.env
+        for name in camera_obs:  # rendered only for the last wait step: the other steps' images are not seen
+            robosuite_env.modify_observable(name, "enabled", False)
+        with seeded_global_numpy(zlib.crc32(f"{self.suite}/{task.name}/{k}".encode())):
+            env.reset()
+        # A soft reset keeps the gripper's last command, a hard one builds the gripper anew: without
+        # this the same initial state settles differently after an episode that closed the gripper.
+        for robot in env.robots:
+            robot.gripper.current_action = np.zeros(robot.gripper.dof)
+        raw = env.set_init_state(init_states(task.init_states_file)[k])
+        for step in range(WAIT_STEPS):
+            if step == WAIT_STEPS - 1 and camera_obs:
+                clock = robosuite_env._observables["robot0_eef_pos"]
+                for name in camera_obs:
+                    robosuite_env.modify_observable(name, "enabled", True)
+                    # re-enabling restarts an observable's sampling clock: give it the clock the
+                    # others kept, so the images are sampled when they would have been all along
+                    camera = robosuite_env._observables[name]
+                    camera._time_since_last_sample, camera._sampled = clock._time_since_last_sample, clock._sampled
+            raw, _, _, _ = env.step(NO_OP)
+        return raw
+
+    def _obs(self, raw: dict) -> dict[str, Any]:
+        from robosuite.utils.transform_utils import quat2axisangle
+
+        obs: dict[str, Any] = {"instruction": self.instruction}
+        if "state" in self.obs_mode:
+            proprio = [
+                raw["robot0_eef_pos"],
+                quat2axisangle(np.array(raw["robot0_eef_quat"])),
+                raw["robot0_gripper_qpos"],
+            ]
+            if self.objects is not None:
+                proprio.append(read_object_state(self.objects, raw, self._libero.env))
+            obs["state"] = np.concatenate(proprio).astype(np.float32)
+        for key, camera in (("image", AGENTVIEW), ("wrist_image", WRIST)):
+            if camera in self.cameras:
+                obs[key] = np.ascontiguousarray(raw[f"{camera}_image"][::-1, ::-1])
+        return obs
+
+    def _info(self, success: bool) -> dict[str, Any]:
+        return {
+            "is_success": success,
+            "task_id": f"{self.suite}/{self.task.name}",
+            "task_index": self.task.index,
+            "init_state": self.init_state,
+            "bddl_instruction": self.task.bddl_language,
+        }
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        if options.get("task") is not None:
+            i = self._task_index(options["task"])
+        elif self.fixed_task is not None:
+            i = self.fixed_task
+        else:
+            i = int(self.np_random.integers(len(self.tasks)))
+        self.task = self.tasks[i]
+        n = self.init_state_count()
+        k = options.get("init_state")
+        if k is None:
+            k = int(self.np_random.integers(n))
+        elif isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < n:
+            raise ValueError(f"unknown init_state {k!r} of {self.suite} task {i}; valid: 0..{n - 1}")
+        self.init_state = int(k)
+        self.instruction = self._instruction(self.task)
+        raw = self._reset_libero(self.task, self.init_state)
+        info = self._info(bool(self._libero.check_success()))
+        info["alternatives"] = sorted({self._instruction(t) for t in self.tasks} - {self.instruction})
+        info["intent"] = parse_instruction(self.instruction)
+        return self._obs(raw), info
+
+    def step(self, action):
+        if self._libero is None:
+            raise gym.error.ResetNeeded("call reset() before step()")
+        self._check_render_thread()
+        action = np.asarray(action, dtype=np.float64)
+        if action.shape != (7,):
+            raise ValueError(f"action must have shape (7,), got shape {action.shape}")
+        # LIBERO's done is its success predicate, checked after the step
+        raw, reward, success, _ = self._libero.step(np.clip(action, -1.0, 1.0))
+        success = bool(success)
+        return self._obs(raw), float(reward), success, False, self._info(success)
+
+    def _check_render_thread(self) -> None:
+        """robosuite's offscreen renderer draws wrong images in any thread but the one that built
+        it (its EGL context is that thread's): a reset in another thread builds the scene anew
+        there, a step or a render raises."""
+        if self._renders and self._render_thread != threading.get_ident():
+            raise RuntimeError(
+                f"this LIBERO env renders in thread {self._render_thread}, not in thread {threading.get_ident()}, "
+                "which would draw wrong images: step an env with cameras in the thread of its last reset"
+            )
+
+    def render(self):
+        """The agentview camera at ``render_size``, turned as the images are."""
+        if self.render_mode is None or self._libero is None:
+            return None
+        self._check_render_thread()
+        height, width = self.render_size
+        frame = self._libero.sim.render(camera_name=AGENTVIEW, width=width, height=height)
+        return np.ascontiguousarray(frame[::-1, ::-1])
+
+    def close(self):
+        if self._libero is not None:
+            self._libero.close()
+        self._libero, self._libero_task = None, None
