@@ -72,7 +72,10 @@ def main() -> None:
             results.append(stage(args.run, s.name, b, args.workers, Path(tmp) / f"b{b}.jsonl"))
     raw.append(env_step.steps_per_second(gym.make(s.env_id), 3000))
     rate = statistics.mean(raw)
-    outcomes = [sorted((r.key, r.success, r.steps, r.actions_digest) for r in res.pop("rows")) for res in results]
+    # a unit of the wider batch may also hold other experiments' episodes: compare the common ones
+    outcomes = [{r.key: (r.success, r.steps, r.actions_digest) for r in res.pop("rows")} for res in results]
+    common = set.intersection(*(set(o) for o in outcomes))
+    differ = sorted(k for k in common if len({o[k] for o in outcomes}) > 1)
     print(f"suite {s.name}, {args.workers} workers, raw env {raw[0]:.0f} / {raw[1]:.0f} steps/s (before / after)")
     print("| eval.batch | units | episodes | env steps | seconds | floor (s) | vs floor |")
     print("|---:|---:|---:|---:|---:|---:|---:|")
@@ -80,11 +83,8 @@ def main() -> None:
         floor = res["steps"] / (args.workers * rate)
         print(f"| {res['batch']} | {res['units']} | {res['episodes']} | {res['steps']} | {res['seconds']:.1f} "
               f"| {floor:.1f} | {res['seconds'] / floor:.2f}x |")  # fmt: skip
-    same = all(o == outcomes[0] for o in outcomes)
-    print(f"episodes' outcomes (success, steps, action digest) identical across widths: {same}")
-    if not same:
-        differ = [a[0] for a, b in zip(outcomes[0], outcomes[1], strict=True) if a != b]
-        print(json.dumps({"differing": len(differ), "first": differ[:5]}))
+    print(f"episodes run at every width: {len(common)}; outcomes (success, steps, action digest) that differ: "
+          f"{len(differ)}{json.dumps(differ[:5]) if differ else ''}")  # fmt: skip
 
 
 if __name__ == "__main__":
