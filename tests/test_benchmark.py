@@ -93,7 +93,7 @@ def test_config_names_bad_keys_and_values(tmp_path):
     path = tmp_path / "c.yaml"
     path.write_text("preset: full\neval: {gamma: 2.0}\n")
     c = load_config(path)
-    assert c.eval == Eval(episodes_per_task=50, gamma=2.0, batch=10)
+    assert c.eval == Eval(episodes_per_task=50, gamma=2.0, batch=40)
     assert load_config().eval.episodes_per_task == 5  # the quick preset is the default
     with pytest.raises(ValueError, match=r"config key 'eval.gamma' must be a number, got 'fast'"):
         load_config(eval={"gamma": "fast"})

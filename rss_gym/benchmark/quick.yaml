@@ -46,7 +46,10 @@ dagger: null
 eval:
   episodes_per_task: 5     # fixed initial states 0..n-1 of every task, per cell (Table 1: 2,000 per method)
   gamma: 1.5               # the steering coefficient of +RAS and +RAS & MCSI
-  batch: 10                # episodes run in lockstep per work unit (one policy call per step)
+  batch: 40                # episodes run in lockstep per work unit (one policy call per step; as they end,
+                           # fewer envs share a call: at 40 Goal's Table 1 took 0.66x its time at 10 on 2
+                           # workers, 0.83x on 1, with the same outcomes to the bit of the actions;
+                           # benchmarks/speed/eval_stage.py, docs/research/speed.md)
 
 # Rewrite sources beyond the built-in ones (`grammar`: the grammar's eval partition; `handwritten`:
 # the packaged hand-written table of the Goal suite), by name, for the teacher experiment:
