@@ -215,6 +215,12 @@ def test_minilm_encoders_share_their_embeddings_within_a_device_so_a_text_is_enc
     assert computed == [[text]]  # the second encoder reused the first's embedding
     assert torch.equal(a[0], b[0]) and torch.equal(a[0], b[1])
     assert torch.equal(a[0], MiniLMEncoder.__dict__["_encode_new"](first, [text])[0])
+    threads = torch.get_num_threads()
+    torch.set_num_threads(2)  # a shared embedding must not depend on the threads of whoever computed it first
+    try:
+        assert torch.equal(a[0], MiniLMEncoder.__dict__["_encode_new"](first, [text])[0])
+    finally:
+        torch.set_num_threads(threads)
     second.to(torch.float64)  # another dtype: its own embeddings, computed there
     with torch.no_grad():
         c = second([text])
