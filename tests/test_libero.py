@@ -274,3 +274,100 @@ def test_evaluate_by_libero_name_starts_shipped_init_states_and_steers_a_numpy_p
         steered = np.clip(null + 1.5 * (cond - null), -1, 1).astype(np.float32)
         assert "<MASK>" in r.instruction
         assert r.actions_digest == hashlib.sha256(steered.tobytes() * r.steps).hexdigest()[:16]
+
+
+def expert_episode(env, expert, task: int, init_state: int, turn_object: tuple[str, float] | None = None):
+    """The expert from LIBERO's shipped ``init_state`` of ``task`` (with an object turned about the
+    vertical by an angle first, if asked) until the episode ends: (LIBERO's success, steps, the
+    hand's yaw at the reset and when the fingers first closed)."""
+    obs, _ = env.reset(options={"task": task, "init_state": init_state})
+    expert.reset()
+    if turn_object is not None:
+        name, angle = turn_object
+        problem = env.unwrapped._libero.env
+        address = problem.sim.model.get_joint_qpos_addr(problem.get_object(name).joints[-1])[0]
+        quat = problem.sim.data.qpos[address + 3 : address + 7].copy()
+        turn = np.array([np.cos(angle / 2), 0.0, 0.0, np.sin(angle / 2)])
+        w0, v0, w1, v1 = turn[0], turn[1:], quat[0], quat[1:]  # turn * quat (w x y z)
+        problem.sim.data.qpos[address + 3 : address + 7] = [w0 * w1 - v0 @ v1, *(w0 * v1 + w1 * v0 + np.cross(v0, v1))]
+        problem.sim.forward()
+    start_yaw, grasp_yaw, steps = expert.scene().hand_yaw(), None, 0
+    while True:
+        action = expert.act(obs)
+        if grasp_yaw is None and action[6] > 0:
+            grasp_yaw = expert.scene().hand_yaw()
+        obs, _, terminated, truncated, info = env.step(action)
+        steps += 1
+        if terminated or truncated:
+            return info["is_success"], steps, start_yaw, grasp_yaw
+
+
+def half_turns(angle: float) -> float:
+    """An angle of a parallel gripper's closing axis in degrees, in [-90, 90) (it closes the same way turned by 180)."""
+    return (np.degrees(angle) + 90) % 180 - 90
+
+
+def test_libero_expert_turns_the_hand_to_the_objects_narrow_side_and_reaches_libero_success():
+    from rss_gym.envs.libero.expert import LiberoExpert, grasp
+
+    env = gym.make(LIBERO_SUITES["libero_object"][0])
+    try:
+        expert = rss_gym.expert(env)  # the env's own make_expert
+        assert isinstance(expert, LiberoExpert)
+        # the tall salad dressing bottle, grasped as low as the palm clears its top
+        success, steps, _, _ = expert_episode(env, expert, task=2, init_state=7)
+        assert success and steps < 280
+        # the cream cheese box turned by 40 degrees: the hand turns with the box's quaternion
+        env.reset(options={"task": 1, "init_state": 3})
+        straight = grasp(expert.scene(), "cream_cheese_1").yaw
+        success, steps, _, closed = expert_episode(env, expert, 1, 3, turn_object=("cream_cheese_1", np.radians(-40)))
+        assert success and steps < 280
+        assert abs(half_turns(closed - straight) + 40) < 8
+        # no memory: a fresh expert gives the same action in a state the first reached
+        obs, _ = env.reset(options={"task": 1, "init_state": 3})
+        for _ in range(30):
+            obs, *_ = env.step(expert.act(obs))
+        np.testing.assert_array_equal(env.unwrapped.make_expert().act(obs), expert.act(obs))
+    finally:
+        env.close()
+
+
+def test_libero_expert_lifts_a_bowl_by_its_rim_onto_the_plate():
+    env = gym.make(LIBERO_SUITES["libero_spatial"][0])
+    try:
+        # the bowl on the stove: the rim nearest the robot is a turn of about 67 degrees away
+        success, steps, start, closed = expert_episode(env, rss_gym.expert(env), task=7, init_state=1)
+        assert success and steps < 220
+        assert abs(half_turns(closed - start)) > 45
+    finally:
+        env.close()
+
+
+def test_the_openpi_client_evaluates_libero_with_its_cameras_against_a_loopback_server():
+    """pi0's path on LIBERO, without pi0: the openpi client, steered, against a loopback server of
+    openpi's protocol whose chunk depends on the prompt; LIBERO renders both cameras at the size the
+    client asks and sends the 8-D state, under openpi's LIBERO keys. Episodes are cut to 12 steps
+    (rendering on the CPU is slow)."""
+    import hashlib
+    import sys
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from openpi_server import LoopbackServer, prompt_actions
+
+    from rss_gym.evaluation import evaluate
+    from rss_gym.policies.adapters.openpi import OpenPIPolicy
+
+    def short_libero_object(**cameras):
+        return gym.make(LIBERO_SUITES["libero_object"][0], max_episode_steps=12, **cameras)
+
+    with LoopbackServer() as server, OpenPIPolicy(port=server.port, timeout=60, image_size=64) as client:
+        rows = evaluate(client, short_libero_object, tasks=[1], episodes_per_task=1, gamma=1.5, num_envs=1)
+    said = libero_language("libero_object", 1)
+    assert [(r.task, r.init_state, r.steps, r.error) for r in rows] == [(1, 0, 12, None)]
+    assert server.prompts == [said, "", said, ""]  # a chunk of 10, then another: cond and null each time
+    for request in server.requests:
+        assert request["observation/image"].shape == request["observation/wrist_image"].shape == (64, 64, 3)
+        assert request["observation/image"].dtype == np.uint8 and request["observation/state"].shape == (8,)
+    cond, null = prompt_actions(said), prompt_actions("")
+    steered = np.clip(null + 1.5 * (cond - null), -1, 1).astype(np.float32)
+    assert rows[0].actions_digest == hashlib.sha256(steered.tobytes() + steered[:2].tobytes()).hexdigest()[:16]
