@@ -194,37 +194,9 @@ def test_an_instruction_embedding_does_not_depend_on_what_else_is_in_the_batch(e
     batched, alone = make(), make()
     if encoder == "hashing":
         alone.load_state_dict(batched.state_dict())
-    # MiniLM's cache is shared by the process's encoders: "alone" is a fresh computation of each text
-    single = alone if encoder == "hashing" else (lambda ts: alone._encode_new(list(ts)))
     with torch.no_grad():
         first = batched(texts)
-        assert all(torch.equal(first[i], single([t])[0]) for i, t in enumerate(texts))
-
-
-def test_minilm_encoders_share_their_embeddings_within_a_device_so_a_text_is_encoded_once():
-    from rss_gym.text_encoders import MiniLMEncoder
-
-    first, second = MiniLMEncoder(), MiniLMEncoder()
-    text = "put the green can in the basket, then the red one"
-    computed = []
-    for encoder in (first, second):
-        encode_new = encoder._encode_new
-        encoder._encode_new = lambda texts, f=encode_new: computed.append(texts) or f(texts)
-    with torch.no_grad():
-        a, b = first([text]), second([text, text])
-    assert computed == [[text]]  # the second encoder reused the first's embedding
-    assert torch.equal(a[0], b[0]) and torch.equal(a[0], b[1])
-    assert torch.equal(a[0], MiniLMEncoder.__dict__["_encode_new"](first, [text])[0])
-    threads = torch.get_num_threads()
-    torch.set_num_threads(2)  # a shared embedding must not depend on the threads of whoever computed it first
-    try:
-        assert torch.equal(a[0], MiniLMEncoder.__dict__["_encode_new"](first, [text])[0])
-    finally:
-        torch.set_num_threads(threads)
-    second.to(torch.float64)  # another dtype: its own embeddings, computed there
-    with torch.no_grad():
-        c = second([text])
-    assert c.dtype == torch.float64 and computed == [[text], [text]]
+        assert all(torch.equal(first[i], alone([t])[0]) for i, t in enumerate(texts))
 
 
 def test_a_pixel_policy_trains_on_camera_demos_and_evaluates_from_the_cli(tmp_path):
