@@ -230,16 +230,24 @@ def export_lerobot_(demos, out, fps, overwrite) -> None:
 @click.option(
     "--env", "env_ids", multiple=True, help="another rss-gym env with an expert (then --suites defaults to none)"
 )
+@click.option(
+    "--tasks",
+    default=None,
+    type=_List(int, "task index", "task indices"),
+    help="with --env: comma-separated task indices (default: all)",
+)
 @click.option("--out", default=None, type=click.Path(dir_okay=False), help="also write the table here")
 @click.option("--workers", default=None, type=COUNT)
 @OVERWRITE
-def experts(suite_names, episodes, env_ids, out, workers, overwrite) -> None:
+def experts(suite_names, episodes, env_ids, tasks, out, workers, overwrite) -> None:
     """Measure each scripted expert's success per task and print a markdown table."""
 
+    if tasks is not None and not env_ids:
+        raise click.UsageError("--tasks picks tasks of the --env envs; give --env (the suites run all their tasks)")
     if out:
         refuse_existing(out, overwrite)
     suites = [] if env_ids and suite_names == "all" else _suites(suite_names)
-    rows = expert_success(suites, episodes, workers=workers, env_ids=env_ids)
+    rows = expert_success(suites, episodes, workers=workers, env_ids=env_ids, env_tasks=tasks)
     table = success_table(rows)
     click.echo(table)
     if out:

@@ -18,6 +18,6 @@ def expert(env: gym.Env, noise: float = 0.0, seed: int | None = None) -> Scripte
     if make is None:
         raise TypeError(
             f"no scripted expert for {type(base).__name__}: it has no make_expert(); the envs with one are "
-            "the Tabletop suites, Fetch Reach / Push / PickAndPlace and Meta-World MT10"
+            "the Tabletop suites, Fetch Reach / Push / PickAndPlace, Meta-World MT10 and LIBERO's suites"
         )
     return make(noise=noise, seed=seed)

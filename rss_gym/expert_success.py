@@ -7,7 +7,8 @@ from dataclasses import dataclass
 
 from tqdm import tqdm
 
-from rss_gym.demos.rollout import DemoJob, run_demo, run_many, task_count
+from rss_gym.demos.rollout import DemoJob, run_demo, run_many
+from rss_gym.evaluation.env_source import env_source
 from rss_gym.tasks import suite as get_suite
 
 
@@ -32,21 +33,35 @@ def expert_success(
     workers: int | None = None,
     progress: bool = True,
     env_ids: Sequence[str] = (),
+    env_tasks: Sequence[int] | None = None,
 ) -> list[TaskSuccess]:
     """Success of each suite's expert on each task, over fixed initial states 0..episodes-1
-    (for the other ``env_ids``, over the episodes of seeds drawn from 0..episodes-1)."""
+    (for the other ``env_ids``, named as :func:`~rss_gym.evaluation.env_source.env_source` names
+    them: over their shipped initial states 0..episodes-1 if they have them, as LIBERO's suites,
+    else over the episodes of seeds drawn from 0..episodes-1), on their tasks ``env_tasks`` (by
+    index; default: all)."""
     jobs = [
         DemoJob(s, t.index, k, noise=noise, record=False)
         for s in suites
         for t in get_suite(s).tasks
         for k in range(episodes)
     ]
-    jobs += [
-        DemoJob(e, t, k, noise=noise, record=False, env_id=e)
-        for e in env_ids
-        for t in range(task_count(e))
-        for k in range(episodes)
-    ]
+    for e in env_ids:
+        source = env_source(e)
+        if source.env_id is None:
+            raise ValueError(
+                f"env {e!r} has no Gymnasium id to make it by; the experts run on a Tabletop suite (--suites) "
+                "or an env registered with gymnasium that has make_expert() (e.g. rss_gym/MetaWorldMT10Lang-v0, libero_object)"
+            )
+        tasks = range(len(source.tasks)) if env_tasks is None else env_tasks
+        unknown = [t for t in tasks if not 0 <= t < len(source.tasks)]
+        if unknown:
+            raise ValueError(f"unknown task {unknown[0]!r} of env {e!r}; valid: 0..{len(source.tasks) - 1}")
+        jobs += [
+            DemoJob(source.name, t, k, noise=noise, record=False, env_id=source.env_id)
+            for t in tasks
+            for k in range(episodes)
+        ]
     results: dict[tuple[str, int], list] = {}
     for run in tqdm(run_many(run_demo, jobs, workers), total=len(jobs), disable=not progress, desc="experts"):
         results.setdefault((run.job.suite, run.job.task), []).append(run)

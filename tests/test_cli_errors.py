@@ -59,6 +59,7 @@ CASES = [
     ),
     (["eval", "--policy", "x:y", "--device", "tpu", "--out", "{tmp}/e"], "unknown device 'tpu'; valid: 'auto'"),
     (["eval", "--policy", "openpi://h:notaport", "--out", "{tmp}/e"], "bad openpi source 'openpi://h:notaport'"),
+    (["experts", "--tasks", "1"], "--tasks picks tasks of the --env envs; give --env"),
 ]
 
 

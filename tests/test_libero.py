@@ -371,3 +371,19 @@ def test_the_openpi_client_evaluates_libero_with_its_cameras_against_a_loopback_
     cond, null = prompt_actions(said), prompt_actions("")
     steered = np.clip(null + 1.5 * (cond - null), -1, 1).astype(np.float32)
     assert rows[0].actions_digest == hashlib.sha256(steered.tobytes() + steered[:2].tobytes()).hexdigest()[:16]
+
+
+def test_rss_gym_experts_runs_libero_by_its_suite_name_from_its_shipped_init_states(tmp_path):
+    from click.testing import CliRunner
+
+    from rss_gym.cli import main
+
+    out = tmp_path / "experts.md"
+    result = CliRunner().invoke(main, ["experts", "--env", "libero_object", "--tasks", "6", "--episodes", "1",
+                                       "--workers", "1", "--out", str(out)])  # fmt: skip
+    assert result.exit_code == 0, result.output
+    rows = [line for line in out.read_text().splitlines() if line.startswith("| libero_object/")]
+    assert len(rows) == 1 and rows[0].startswith(
+        "| libero_object/pick_up_the_butter_and_place_it_in_the_basket | pick up the butter and place it in the basket "
+        "| 1/1 (100%) |"
+    )

@@ -94,6 +94,8 @@ def run_demo(job: DemoJob) -> DemoRun:
     noise_seed = zlib.crc32(f"{job.env_id or job.suite}/{job.task}/{job.init_state}/{job.seed}".encode())
     if job.env_id is None:
         obs, info = env.reset(seed=job.seed, options={"task": job.task, "init_state": job.init_state})
+    elif callable(getattr(env.unwrapped, "init_state_count", None)):  # it ships initial states (LIBERO): the k-th
+        obs, info = env.reset(seed=noise_seed, options={"task": job.task, "init_state": job.init_state})
     else:  # no fixed initial states: the k-th episode of a task is the one of this seed
         obs, info = env.reset(seed=noise_seed, options={"task": job.task})
     policy = expert(env, noise=job.noise, seed=noise_seed)

@@ -13,6 +13,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from rss_gym.envs.libero.expert import LiberoExpert
 from rss_gym.envs.libero.object_state import ObjectLayout, object_layout, read_object_state
 from rss_gym.envs.libero.offline_import import import_libero
 from rss_gym.envs.libero.suites import LiberoTask, check_suite, init_states, suite_tasks
@@ -280,6 +281,10 @@ class LiberoEnv(gym.Env):
         height, width = self.render_size
         frame = self._libero.sim.render(camera_name=AGENTVIEW, width=width, height=height)
         return np.ascontiguousarray(frame[::-1, ::-1])
+
+    def make_expert(self, noise: float = 0.0, seed: int | None = None) -> LiberoExpert:
+        """The scripted expert of the current task, read from the simulator (what ``rss_gym.expert(env)`` returns)."""
+        return LiberoExpert(self, noise=noise, seed=seed)
 
     def close(self):
         if self._libero is not None:
