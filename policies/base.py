@@ -37,6 +37,9 @@ class PolicyConfig:
     null_instruction: str = "token"  # what condition dropout and steering's null branch feed: see NULLS
     slots: list[list[int]] | None = None  # the state's entities (e.g. TabletopEnv.state_slots()): a pointer
     pointer_heads: int = 4
+    # what the env is made with besides its obs mode, for the state this policy reads (e.g. LIBERO's
+    # {"object_states": [...]}); evaluation makes its envs so
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
     extra: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self):

@@ -64,7 +64,9 @@ class Policy(Protocol):
 
     Optional attributes, read when present: ``obs_keys`` (the observation keys it reads),
     ``inputs`` (``"torch"``, the default, or ``"numpy"``), ``device`` (where its torch inputs go;
-    an ``nn.Module``'s parameters say it otherwise), ``null_instruction`` (steering's null).
+    an ``nn.Module``'s parameters say it otherwise), ``null_instruction`` (steering's null),
+    ``env_kwargs`` (a mapping the env is made with besides its observation mode, e.g.
+    ``{"object_states": True}`` for a LIBERO state policy).
     """
 
     def __call__(self, batch: Mapping[str, Any]) -> Any: ...

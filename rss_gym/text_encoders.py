@@ -84,6 +84,22 @@ class HashingTextEncoder(nn.Module):
         return self.out(pooled)
 
 
+def _check_torchvision() -> None:
+    """Raise a one-line error if an installed torchvision fails to import beside this torch, which
+    stops transformers from loading any model (PyPI's torchvision beside a CPU-only torch build:
+    "operator torchvision::nms does not exist"); LIBERO's extra brings one in through robomimic."""
+    try:
+        import torchvision  # noqa: F401
+    except ImportError:
+        return
+    except RuntimeError as e:
+        raise ImportError(
+            f"torchvision fails to import beside torch {torch.__version__} ({e}), and transformers then loads no "
+            "model: uninstall it (`pip uninstall -y torchvision`: rss-gym and LIBERO's envs do not use it) or install "
+            "the torchvision built for this torch"
+        ) from None
+
+
 class MiniLMEncoder(nn.Module):
     """The frozen all-MiniLM-L6-v2 sentence encoder (384-d, unit norm), loaded offline.
 
@@ -110,6 +126,9 @@ class MiniLMEncoder(nn.Module):
         transformers_logging.disable_progress_bar()  # its "Loading weights" bar would tangle with ours
         try:
             self.model = AutoModel.from_pretrained(path).eval()
+        except ModuleNotFoundError as e:
+            _check_torchvision()
+            raise e
         finally:
             if shown:
                 transformers_logging.enable_progress_bar()

@@ -387,3 +387,96 @@ def test_rss_gym_experts_runs_libero_by_its_suite_name_from_its_shipped_init_sta
         "| libero_object/pick_up_the_butter_and_place_it_in_the_basket | pick up the butter and place it in the basket "
         "| 1/1 (100%) |"
     )
+
+
+def test_placements_are_libero_scenes_apart_from_the_shipped_states_and_each_the_same_twice():
+    env = gym.make(LIBERO_SUITES["libero_object"][0], object_states=True)
+    try:
+        layout = env.unwrapped.state_layout
+        soup = layout["alphabet_soup_1_pos"]
+        placed = [env.reset(options={"task": 0, "placement": k})[0]["state"] for k in (0, 1, 0)]
+        shipped = env.reset(options={"task": 0, "init_state": 0})[0]["state"]
+        info = env.reset(options={"task": 0, "placement": 3})[1]
+        assert info["placement"] == 3 and info["init_state"] is None
+        np.testing.assert_array_equal(placed[0], placed[2])
+        assert np.abs(placed[0][soup] - placed[1][soup]).max() > 0.005  # another draw moves the objects
+        assert np.abs(placed[0][soup] - shipped[soup]).max() > 0.005
+        with pytest.raises(ValueError, match="give one of them"):
+            env.reset(options={"task": 0, "placement": 0, "init_state": 0})
+        with pytest.raises(ValueError, match="placement must be a whole number >= 0"):
+            env.reset(options={"task": 0, "placement": -1})
+    finally:
+        env.close()
+
+
+def test_one_state_layout_over_two_suites_and_its_pointer_entities():
+    both = ["libero_object", "libero_spatial"]
+    spatial = gym.make(LIBERO_SUITES["libero_spatial"][0], object_states=both)
+    obj = gym.make(LIBERO_SUITES["libero_object"][0], object_states=both)
+    try:
+        assert spatial.unwrapped.state_layout == obj.unwrapped.state_layout
+        slots = obj.unwrapped.state_slots()
+        state = obj.reset(options={"task": 0, "init_state": 0})[0]["state"]
+        assert state.shape == spatial.observation_space["state"].shape
+        # every entry after the proprioception belongs to exactly one entity
+        entries = sorted(i for s in slots for i in s if i >= 0)
+        assert entries == list(range(8, state.shape[0]))
+        # an object of the other suite's scenes reads as zeros here: the pointer masks it out
+        bowl = obj.unwrapped.state_layout["akita_black_bowl_1_pos"]
+        assert not state[bowl].any() and state[obj.unwrapped.state_layout["alphabet_soup_1_pos"]].any()
+        with pytest.raises(ValueError, match="leaves out the env's own suite 'libero_object'"):
+            gym.make(LIBERO_SUITES["libero_object"][0], object_states=["libero_spatial"])
+    finally:
+        spatial.close()
+        obj.close()
+
+
+def test_benchmark_on_libero_trains_a_policy_on_placed_demos_that_evaluation_runs_in_object_states(tmp_path):
+    """The pipeline's LIBERO path on one suite, cut to its pieces: the config, the demos from
+    placements in the run's state layout, a policy trained on them recording that layout, and an
+    evaluation that makes its env with it."""
+    import torch
+
+    from rss_gym.benchmark.config import load_config
+    from rss_gym.benchmark.pipeline import demos_for, train_policy
+    from rss_gym.benchmark.plan import SHARED, env_kwargs, policy_jobs
+    from rss_gym.demos.hdf5 import env_args, read_demos
+    from rss_gym.evaluation import evaluate
+    from rss_gym.policies import load_policy
+
+    overrides = dict(
+        suites=["libero_object"],
+        demos={"episodes_per_task": 1, "cache": str(tmp_path / "demos")},
+        policy={"text_encoder": "hashing"},
+        train={"steps": 3, "batch_size": 32, "mcsi_batch_size": 32},
+        eval={"episodes_per_task": 1, "batch": 2},
+        experiments={
+            "destructive": {"suites": ["libero_object"], "perturbations": ["Origin"]},
+            "obfuscated": None, "teacher": None, "gamma": None,
+        },
+        videos=None,
+    )  # fmt: skip
+    config = load_config(**overrides)
+    assert env_kwargs(config) == {"object_states": ["libero_object"]}
+    with pytest.raises(ValueError, match="mix Tabletop and LIBERO suites"):
+        load_config(**{**overrides, "suites": ["libero_object", "goal"]})
+    with pytest.raises(ValueError, match="films Tabletop suites only"):
+        load_config(**{**overrides, "videos": {"count": 1, "suite": "libero_object"}})
+
+    path = demos_for("libero_object", config, tmp_path, workers=1, progress=False)
+    assert demos_for("libero_object", config, tmp_path, workers=1, progress=False) == path  # reused
+    recorded = env_args(path)
+    assert recorded["starts"] == "placement" and recorded["env_kwargs"] == {"object_states": ["libero_object"]}
+    demos = read_demos(path)
+    assert len(demos) == 10 and demos[0].obs["state"].shape[1] == 8 + 7 * 13  # 12 objects and the basket
+    assert demos[0].actions.shape[1] == 7
+
+    job = next(j for j in policy_jobs(config) if j.name == "base")
+    out = train_policy(job, [path], tmp_path / "policies", config, progress=False)
+    assert out == tmp_path / "policies" / SHARED / "base"
+    policy = load_policy(out)
+    assert policy.config.env_kwargs == {"object_states": ["libero_object"]} and policy.config.action_dim == 7
+    assert policy.pointer is not None and len(policy.config.slots) == 13
+    torch.manual_seed(0)
+    rows = evaluate(policy, "libero_object", tasks=[0], episodes_per_task=1, num_envs=1)
+    assert len(rows) == 1 and rows[0].error is None and rows[0].steps >= 1

@@ -18,6 +18,7 @@ from typing import Any
 
 import yaml
 
+from rss_gym.benchmark.bench_suites import bench_suite, check_one_kind, is_libero
 from rss_gym.evaluation.labels import METHODS, OBFUSCATED_LABELS, REWRITE_VARIANTS, TRAININGS, perturbation_spec
 from rss_gym.language.rewrite_sources import rewrite_source, rewrite_table
 from rss_gym.policies.base import HEADS, NULLS, TEXT_ENCODERS
@@ -290,7 +291,7 @@ def load_config(path: str | Path | None = None, preset: str = "quick", **overrid
 def validate(config: BenchmarkConfig) -> None:
     """Every name the config uses exists: suites, heads, encoders, labels, trainings, methods, sources."""
     for name in config.suites:
-        suite(name)  # raises, naming the valid suites
+        bench_suite(name)  # raises, naming the valid suites
     p = config.policy
     for key, value, valid in (
         ("head", p.head, HEADS),
@@ -312,15 +313,29 @@ def validate(config: BenchmarkConfig) -> None:
         raise ValueError(f"eval.gamma must be > 1 (1 is no steering), got {config.eval.gamma}")
     _check_counts(config)
     ex = config.experiments or Experiments(None, None, None, None, None, None, None)
+    used = list(config.suites)
     for name in ("destructive", "obfuscated"):
         if e := getattr(ex, name):
             for s in e.suites:
-                suite(s)
+                bench_suite(s)
+            used += e.suites
             for label in e.perturbations:
                 perturbation_spec(label)
     for e in (ex.ood, ex.gamma, ex.flow_steps, ex.teacher, ex.mcsi_teachers):
         if e:
-            suite(e.suite)
+            bench_suite(e.suite)
+            used.append(e.suite)
+    check_one_kind(used)
+    if config.videos and config.videos.count and is_libero(config.videos.suite):
+        raise ValueError(
+            f"videos.suite {config.videos.suite!r}: the benchmark films Tabletop suites only; set videos: null"
+        )
+    for e in (ex.ood, ex.flow_steps, ex.teacher, ex.mcsi_teachers):
+        if e and is_libero(e.suite):
+            raise ValueError(
+                f"experiment on {e.suite!r}: on LIBERO the benchmark runs Table 1, Table 2 and the gamma ablation "
+                "(destructive, obfuscated, gamma); set the others to null"
+            )
     if ex.gamma:
         bad = [t for t in ex.gamma.trainings if t not in TRAININGS]
         if bad:

@@ -23,14 +23,22 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from rss_gym.benchmark.bench_suites import bench_suite, is_libero
 from rss_gym.benchmark.config import BenchmarkConfig
-from rss_gym.benchmark.plan import SHARED, build_units, demo_suites, policy_config, policy_jobs, training_waves
+from rss_gym.benchmark.plan import (
+    SHARED,
+    build_units,
+    demo_suites,
+    env_kwargs,
+    policy_config,
+    policy_jobs,
+    training_waves,
+)
 from rss_gym.demos.rollout import DEMO_INIT_OFFSET, DemoJob, run_demo, run_many
 from rss_gym.evaluation.policy_source import Actor
 from rss_gym.evaluation.rollouts import EnvPool, episode, run_episodes
 from rss_gym.expert import expert
 from rss_gym.policies import build_policy
-from rss_gym.tasks import suite as get_suite
 
 
 @dataclass(frozen=True)
@@ -106,12 +114,22 @@ def _timed(fn, repeats: int) -> float:
     return float(np.median(times))
 
 
-def _expert_episode(suite_name: str, task: int) -> tuple[int, float, float]:
+def _demo_job(suite_name: str, task: int, k: int, noise: float, kwargs: dict) -> DemoJob:
+    """The job of demonstration ``k`` of ``task`` as collection runs it (a LIBERO suite's from its placement draws)."""
+    if is_libero(suite_name):
+        frozen = tuple(sorted((n, tuple(v) if isinstance(v, list) else v) for n, v in kwargs.items()))
+        s = bench_suite(suite_name)
+        return DemoJob(s.env_id, task, k, noise=noise, env_id=s.env_id, env_kwargs=frozen, placement=True)
+    return DemoJob(suite_name, task, DEMO_INIT_OFFSET + k, noise=noise)
+
+
+def _expert_episode(suite_name: str, task: int, kwargs: dict) -> tuple[int, float, float]:
     """One expert episode: its length, its reset's seconds and the median seconds of an env step."""
-    s = get_suite(suite_name)
-    env = gym.make(s.env_id)
+    s = bench_suite(suite_name)
+    env = gym.make(s.env_id, **(kwargs if is_libero(suite_name) else {}))
     start = time.perf_counter()
-    obs, _ = env.reset(options={"task": task, "init_state": DEMO_INIT_OFFSET})
+    first = {"placement": 0} if is_libero(suite_name) else {"init_state": DEMO_INIT_OFFSET}
+    obs, _ = env.reset(options={"task": task, **first})
     reset = time.perf_counter() - start
     guide = expert(env)
     steps = []
@@ -126,9 +144,9 @@ def _expert_episode(suite_name: str, task: int) -> tuple[int, float, float]:
     return len(steps), reset, float(np.median(steps))
 
 
-def _demo_seconds(suite_name: str, task: int, noise: float) -> float:
+def _demo_seconds(suite_name: str, task: int, noise: float, kwargs: dict) -> float:
     """The seconds of a recorded demonstration as collection runs it (two of them, one env made)."""
-    jobs = [DemoJob(suite_name, task, DEMO_INIT_OFFSET + k, noise=noise) for k in range(2)]
+    jobs = [_demo_job(suite_name, task, k, noise, kwargs) for k in range(2)]
     start = time.perf_counter()
     list(run_many(run_demo, jobs, workers=1))
     return (time.perf_counter() - start) / len(jobs)
@@ -137,11 +155,25 @@ def _demo_seconds(suite_name: str, task: int, noise: float) -> float:
 def _lockstep_step(act, suite_name: str, batch: int, pool: EnvPool) -> float:
     """The seconds per env step of ``batch`` masked-instruction episodes of the suite run in
     lockstep by the evaluation's runner (an untrained policy: every episode runs to its limit)."""
-    tasks = len(get_suite(suite_name).tasks)
-    specs = [episode(suite_name, k % tasks, k, "mask:p=0.4") for k in range(batch)]
+    tasks = len(bench_suite(suite_name).tasks)
+    specs = [episode(suite_name, k % tasks, k // tasks, "mask:p=0.4") for k in range(batch)]
     start = time.perf_counter()
     results = run_episodes(act, specs, num_envs=batch, pool=pool)
     return (time.perf_counter() - start) / sum(r.steps for r in results)
+
+
+def _policy_share(act, suite_name: str, batch: int, kwargs: dict) -> float:
+    """The seconds per env step of the policy's calls on ``batch`` observations of one reset of
+    the suite (with masked instructions). For LIBERO, whose envs cost 0.3-0.5 GB each and whose
+    episodes run to 220-520 steps, where a lockstep of ``batch`` envs would take minutes."""
+    env = gym.make(bench_suite(suite_name).env_id, **kwargs)
+    obs, _ = env.reset(options={"task": 0, "init_state": 0})
+    env.close()
+    words = obs["instruction"].split()
+    texts = [" ".join(w for j, w in enumerate(words) if (i + j) % 3) for i in range(batch)]
+    obs_batch = {k: np.stack([v] * batch) for k, v in obs.items() if k != "instruction"}
+    obs_batch.update(instruction=texts, slot=np.arange(batch))
+    return _timed(lambda: act(obs_batch), 5) / batch
 
 
 def _worker_start() -> float:
@@ -160,29 +192,30 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None) -> Rates:
     try:
         jobs = policy_jobs(config)
         suites = demo_suites(jobs)
+        kwargs = env_kwargs(config)
         demo, env_step, reset, length = {}, {}, {}, {}
         for name in suites:
-            ends = (0, len(get_suite(name).tasks) - 1)  # the first and last task
-            runs = [_expert_episode(name, t) for t in ends]
+            ends = (0, len(bench_suite(name).tasks) - 1)  # the first and last task
+            runs = [_expert_episode(name, t, kwargs) for t in ends]
             length[name] = float(np.mean([r[0] for r in runs]))
             reset[name] = float(np.mean([r[1] for r in runs]))
             env_step[name] = float(np.mean([r[2] for r in runs]))
-            demo[name] = float(np.mean([_demo_seconds(name, t, config.demos.noise) for t in ends]))
+            demo[name] = float(np.mean([_demo_seconds(name, t, config.demos.noise, kwargs) for t in ends]))
         worker_start = _worker_start()
         frame, v = 0.0, config.videos
         if v and v.count:
-            env = gym.make(get_suite(v.suite).env_id, render_mode="rgb_array", render_size=(v.size, v.size))
+            env = gym.make(bench_suite(v.suite).env_id, render_mode="rgb_array", render_size=(v.size, v.size))
             env.reset(seed=0)
             frame = _timed(env.render, 3)
             env.close()
         t, batch = config.train, config.eval.batch
-        env = gym.make(get_suite(suites[0]).env_id)
-        state_dim = env.observation_space["state"].shape[0]
+        env = gym.make(bench_suite(suites[0]).env_id, **kwargs)
+        state_dim, action_dim = env.observation_space["state"].shape[0], env.action_space.shape[0]
         env.close()
         policies, builds = {}, []
         for head in [*dict.fromkeys(j.head for j in jobs), jobs[0].head]:
             start = time.perf_counter()
-            policies[head] = build_policy(policy_config(config, head, state_dim))
+            policies[head] = build_policy(policy_config(config, head, state_dim, action_dim))
             builds.append(time.perf_counter() - start)
         build, load = builds[0], float(np.median(builds[1:]))
         rng = np.random.default_rng(0)
@@ -196,7 +229,7 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None) -> Rates:
             opt = torch.optim.AdamW([q for q in policy.parameters() if q.requires_grad], lr=1e-4)
             n = max(t.batch_size, t.mcsi_batch_size * max(1, t.mcsi_draws))
             obs = {"state": torch.randn(n, state_dim), "instruction": [texts[i % 64] for i in range(n)]}
-            actions = torch.rand(n, policy.config.horizon, 4) * 2 - 1  # (batch, horizon, action)
+            actions = torch.rand(n, policy.config.horizon, action_dim) * 2 - 1  # (batch, horizon, action)
 
             def step(policy=policy, opt=opt, obs=obs, actions=actions):
                 loss = policy.loss(obs, actions).float().mean()
@@ -211,12 +244,17 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None) -> Rates:
                 train_step[head][n] = _timed(step, 3)
         torch.set_num_threads(1)
         policy = next(iter(policies.values())).eval()
-        first, pool = suites[0], EnvPool()
+        first = suites[0]
         actor = Actor(policy)  # as a worker runs it: chunks executed open loop, the measures recorded
-        _lockstep_step(actor.lockstep_fn(1.0), first, batch, pool)  # makes the envs
-        plain = _lockstep_step(actor.lockstep_fn(1.0), first, batch, pool) - env_step[first]
-        steered_step = _lockstep_step(actor.lockstep_fn(config.eval.gamma), first, batch, pool) - env_step[first]
-        pool.close()
+        if is_libero(first):
+            plain = _policy_share(actor.lockstep_fn(1.0), first, batch, kwargs)
+            steered_step = _policy_share(actor.lockstep_fn(config.eval.gamma), first, batch, kwargs)
+        else:
+            pool = EnvPool()
+            _lockstep_step(actor.lockstep_fn(1.0), first, batch, pool)  # makes the envs
+            plain = _lockstep_step(actor.lockstep_fn(1.0), first, batch, pool) - env_step[first]
+            steered_step = _lockstep_step(actor.lockstep_fn(config.eval.gamma), first, batch, pool) - env_step[first]
+            pool.close()
         return Rates(demo, env_step, reset, length, train_step, plain, steered_step, build, load, worker_start, frame)
     finally:
         torch.set_num_threads(threads)
@@ -228,7 +266,7 @@ def estimate_run(config: BenchmarkConfig, workers: int | None = None, rates: Rat
     rates = rates or measure_rates(config, workers)
     jobs = policy_jobs(config)
     suites = demo_suites(jobs)
-    per_suite = {s: len(get_suite(s).tasks) * config.demos.episodes_per_task for s in suites}
+    per_suite = {s: len(bench_suite(s).tasks) * config.demos.episodes_per_task for s in suites}
     demo_steps = {s: n * rates.demo_length[s] for s, n in per_suite.items()}
     demos_s = sum(n * rates.demo[s] for s, n in per_suite.items()) / workers + rates.worker_start
     train_s = rates.policy_build + len(jobs) * rates.policy_load
@@ -240,7 +278,7 @@ def estimate_run(config: BenchmarkConfig, workers: int | None = None, rates: Rat
         lockstep = d.to_config().num_envs  # rollouts sharing one policy call
         for j in (j for j in jobs if j.suite == SHARED):
             for s in j.trains_on:
-                su = get_suite(s)
+                su = bench_suite(s)
                 rollouts = d.rounds * d.episodes_per_task * len(su.tasks)
                 expert_step = rates.demo[s] / rates.demo_length[s]  # a step with the expert's label, recorded
                 policy_share = rates.eval_overhead * config.eval.batch / lockstep  # the call, at the rollouts' width
@@ -254,7 +292,7 @@ def estimate_run(config: BenchmarkConfig, workers: int | None = None, rates: Rat
     low = high = 0.0
     steps_max = 0
     for (s, steered), n in episodes.items():
-        su = get_suite(s)
+        su = bench_suite(s)
         overhead = rates.steered_overhead if steered else rates.eval_overhead
         step = rates.env_step.get(s, np.mean(list(rates.env_step.values()))) + overhead
         short = rates.demo_length.get(s, su.max_episode_steps)
@@ -268,7 +306,7 @@ def estimate_run(config: BenchmarkConfig, workers: int | None = None, rates: Rat
     v = config.videos
     videos_s = 0.0
     if v and v.count:
-        su = get_suite(v.suite)
+        su = bench_suite(v.suite)
         videos_s = v.count * 2 * su.max_episode_steps * (rates.frame + rates.env_step.get(su.name, 0.0))
     return Estimate(
         workers=workers,

@@ -19,6 +19,7 @@ from pathlib import Path
 import torch
 import yaml
 
+from rss_gym.benchmark.bench_suites import bench_suite, is_libero
 from rss_gym.benchmark.config import BenchmarkConfig
 from rss_gym.benchmark.cost import estimate_run
 from rss_gym.benchmark.plan import (
@@ -27,6 +28,7 @@ from rss_gym.benchmark.plan import (
     action_horizon,
     build_units,
     demo_suites,
+    env_kwargs,
     find_job,
     policy_config,
     policy_jobs,
@@ -100,9 +102,11 @@ def demos_for(suite: str, config: BenchmarkConfig, run_dir: Path, workers: int |
     """The suite's demonstrations: reused from the cache (or the run) when present, else collected."""
     d = config.demos
     folder = Path(d.cache) if d.cache else run_dir / "demos"
+    libero = {"env_id": bench_suite(suite).env_id, "env_kwargs": env_kwargs(config)} if is_libero(suite) else {}
     return cached_demos(
-        suite, folder, d.episodes_per_task, noise=d.noise, seed=config.seed, workers=workers, progress=progress
-    )
+        suite, folder, d.episodes_per_task, noise=d.noise, seed=config.seed, workers=workers, progress=progress,
+        **libero,
+    )  # fmt: skip
 
 
 def trained(policy: Path) -> bool:
@@ -125,7 +129,10 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: Be
     if job.init_from:
         policy = load_policy(policy_dir / job.suite / job.init_from).train()
     else:
-        policy = build_policy(policy_config(config, job.head, state_dim=data.demos[0].obs["state"].shape[1]))
+        first = data.demos[0]
+        policy = build_policy(
+            policy_config(config, job.head, state_dim=first.obs["state"].shape[1], action_dim=first.actions.shape[-1])
+        )
     cfg = TrainConfig(
         steps=job.steps,
         batch_size=t.mcsi_batch_size if mcsi else t.batch_size,

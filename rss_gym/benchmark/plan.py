@@ -12,13 +12,13 @@ from __future__ import annotations
 from collections import defaultdict
 from dataclasses import dataclass
 
+from rss_gym.benchmark.bench_suites import bench_suite, is_libero, libero_env_kwargs, libero_slots
 from rss_gym.benchmark.config import BenchmarkConfig
 from rss_gym.envs.tabletop.env import state_slots
 from rss_gym.evaluation.labels import DESTRUCTIVE_LABELS, method_label, rewrite_spec
 from rss_gym.evaluation.units import PolicyEpisode, Unit, cell_episodes, chunked, rewrite_tables, with_tables
 from rss_gym.language.rewrite_sources import GRAMMAR
 from rss_gym.policies import PolicyConfig
-from rss_gym.tasks import suite as get_suite
 from rss_gym.tasks import tasks as get_tasks
 
 #: Where the policies trained on every suite together live (``policies/all/<name>``).
@@ -99,12 +99,12 @@ def policy_jobs(config: BenchmarkConfig) -> list[PolicyJob]:
     for training in trainings:
         add(PolicyJob(SHARED, training, head, training, steps, demo_suites=shared))
     if ex.flow_steps:
-        add(PolicyJob(get_suite(ex.flow_steps.suite).name, "flow", "flow", "base", steps))
+        add(PolicyJob(bench_suite(ex.flow_steps.suite).name, "flow", "flow", "base", steps))
     if m := ex.mcsi_teachers:
         for teacher in m.teachers:
-            add(PolicyJob(get_suite(m.suite).name, f"mcsi-{teacher}", head, "mcsi", steps, teacher=teacher))
+            add(PolicyJob(bench_suite(m.suite).name, f"mcsi-{teacher}", head, "mcsi", steps, teacher=teacher))
     if o := ex.ood:
-        s = get_suite(o.suite).name
+        s = bench_suite(o.suite).name
         for training in ("base", "mcsi"):
             pre = f"ood-{training}"
             add(PolicyJob(s, pre, head, training, steps, split="train"))
@@ -123,18 +123,27 @@ def action_horizon(config: BenchmarkConfig, head: str) -> int:
     return config.policy.horizon if head == "flow" else 1
 
 
-def policy_config(config: BenchmarkConfig, head: str, state_dim: int) -> PolicyConfig:
+def env_kwargs(config: BenchmarkConfig) -> dict:
+    """What the run makes its envs with beyond the obs mode: on LIBERO, the objects of every
+    LIBERO suite it trains on in the state (one layout for the shared policies)."""
+    return libero_env_kwargs([s for s in shared_suites(config) if is_libero(s)])
+
+
+def policy_config(config: BenchmarkConfig, head: str, state_dim: int, action_dim: int = 4) -> PolicyConfig:
     """The architecture of a freshly trained policy of the run with ``head``."""
-    p = config.policy
+    p, kwargs = config.policy, env_kwargs(config)
+    slots = (libero_slots(kwargs["object_states"]) if kwargs else state_slots()) if p.pointer else None
     return PolicyConfig(
         head=head,
         state_dim=state_dim,
+        action_dim=action_dim,
         horizon=action_horizon(config, head),
         execute=p.execute if head == "flow" else 1,
         text_encoder=p.text_encoder,
         hidden=p.hidden,
         null_instruction=p.null_instruction,
-        slots=state_slots() if p.pointer else None,  # the same in every suite
+        slots=slots,  # the same in every suite
+        env_kwargs=kwargs,
     )
 
 
@@ -143,7 +152,7 @@ def shared_suites(config: BenchmarkConfig) -> tuple[str, ...]:
     ex = config.experiments
     names = [s for e in (ex.destructive, ex.obfuscated) if e for s in e.suites]
     names += [ex.gamma.suite] if ex.gamma else []
-    return tuple(dict.fromkeys(get_suite(s).name for s in names))
+    return tuple(dict.fromkeys(bench_suite(s).name for s in names))
 
 
 def find_job(jobs: dict[tuple[str, str], PolicyJob], suite: str, policy: str) -> PolicyJob:

@@ -8,7 +8,13 @@ same demonstrations are collected once for both.
 
 from __future__ import annotations
 
+import json
+import zlib
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
 
 from rss_gym.demos.collect import collect_demos
 from rss_gym.demos.hdf5 import env_args, recorded_state_layout
@@ -18,19 +24,21 @@ from rss_gym.envs.tabletop.env import state_layout
 
 def cache_path(
     folder: str | Path, suite: str, episodes_per_task: int, noise: float, seed: int, obs_mode: str = "state",
-    image_size: int = 128,
+    image_size: int = 128, env_kwargs: Mapping[str, Any] | None = None,
 ) -> Path:  # fmt: skip
-    """The cache's file for these collection arguments (the experts' revision in its name too)."""
+    """The cache's file for these collection arguments (the experts' revision in its name too; an
+    env's ``env_kwargs`` by a digest of them)."""
     pixels = f"_{obs_mode.replace('+', '_')}{image_size}" if "pixels" in obs_mode else ""
-    name = f"{suite}_{episodes_per_task}demos{pixels}_noise{noise:g}_seed{seed}_expert{EXPERT_REVISION}.hdf5"
+    made = f"_env{zlib.crc32(json.dumps(env_kwargs, sort_keys=True).encode()):08x}" if env_kwargs else ""
+    name = f"{suite}_{episodes_per_task}demos{pixels}{made}_noise{noise:g}_seed{seed}_expert{EXPERT_REVISION}.hdf5"
     return Path(folder) / name
 
 
-def check_cached(path: str | Path, **asked) -> None:
+def check_cached(path: str | Path, layout: dict[str, slice] | None = None, **asked) -> None:
     """Raise ``ValueError`` if the demonstrations in ``path`` were collected with other arguments
     than ``asked`` (or by other experts than this rss-gym's), or with states laid out otherwise
-    than this rss-gym's Tabletop state. A file that does not record an argument (written before
-    it was recorded) is known by its name for it."""
+    than ``layout`` (default: this rss-gym's Tabletop state). A file that does not record an
+    argument (written before it was recorded) is known by its name for it."""
     recorded = env_args(path)
     asked = {**asked, "expert_revision": EXPERT_REVISION}
     if "pixels" not in asked.get("obs_mode", "state"):
@@ -39,11 +47,11 @@ def check_cached(path: str | Path, **asked) -> None:
     if differs:
         told = ", ".join(f"{k} {r!r} (asked for {a!r})" for k, (r, a) in differs.items())
         raise ValueError(f"{path} holds demonstrations collected with {told}; move it away or choose another cache")
-    layout, current = recorded_state_layout(path), state_layout()
-    if layout is not None and layout != current:
+    recorded_layout, current = recorded_state_layout(path), layout or state_layout()
+    if recorded_layout is not None and recorded_layout != current:
         size = lambda lay: max(s.stop for s in lay.values())  # noqa: E731
         raise ValueError(
-            f"{path} holds states of another layout ({size(layout)} entries; this rss-gym's Tabletop state has "
+            f"{path} holds states of another layout ({size(recorded_layout)} entries; this rss-gym's state has "
             f"{size(current)}: another version of rss-gym wrote it); move it away or choose another cache"
         )
 
@@ -58,17 +66,29 @@ def cached_demos(
     image_size: int = 128,
     workers: int | None = None,
     progress: bool = True,
+    env_id: str | None = None,
+    env_kwargs: Mapping[str, Any] | None = None,
 ) -> Path:
-    """The suite's demonstrations from the cache in ``folder``: collected there first if missing."""
-    path = cache_path(folder, suite, episodes_per_task, noise, seed, obs_mode, image_size)
-    asked = dict(suite=suite, noise=noise, seed=seed, episodes_per_task=episodes_per_task, obs_mode=obs_mode,
-                 image_size=image_size)  # fmt: skip
+    """The suite's demonstrations from the cache in ``folder``: collected there first if missing.
+    ``env_id`` (with ``env_kwargs``) names another env of rss-gym's (a LIBERO suite's), whose
+    demonstrations are collected as :func:`collect_demos` collects them; ``suite`` is then its name."""
+    path = cache_path(folder, suite, episodes_per_task, noise, seed, obs_mode, image_size, env_kwargs)
+    if env_id is None:
+        asked = dict(suite=suite, noise=noise, seed=seed, episodes_per_task=episodes_per_task, obs_mode=obs_mode,
+                     image_size=image_size)  # fmt: skip
+        layout = None
+    else:
+        asked = dict(env_id=env_id, noise=noise, seed=seed, episodes_per_task=episodes_per_task,
+                     env_kwargs=dict(env_kwargs or {}))  # fmt: skip
+        env = gym.make(env_id, **dict(env_kwargs or {}))
+        layout = getattr(env.unwrapped, "state_layout", None)
+        env.close()
     if path.exists():
-        check_cached(path, **asked)
+        check_cached(path, layout, **asked)
         return path
     path.parent.mkdir(parents=True, exist_ok=True)
     collect_demos(
-        suite, path, episodes_per_task, noise=noise, seed=seed, obs_mode=obs_mode, image_size=image_size,
-        workers=workers, progress=progress,
+        None if env_id else suite, path, episodes_per_task, noise=noise, seed=seed, obs_mode=obs_mode,
+        image_size=image_size, workers=workers, progress=progress, env_id=env_id, env_kwargs=env_kwargs,
     )  # fmt: skip
     return path

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
+import gymnasium as gym
 from tqdm import tqdm
 
 from rss_gym.demos.hdf5 import write_demos
@@ -30,22 +32,32 @@ def collect_demos(
     progress: bool = True,
     env_id: str | None = None,
     wrist_camera: bool = False,
+    env_kwargs: Mapping[str, Any] | None = None,
 ) -> dict:
     """Collect ``episodes_per_task`` successful expert demonstrations of each task into ``out``.
 
     Demo k of a task starts from fixed initial state ``DEMO_INIT_OFFSET + k`` (evaluations use
     the states below it); a failed attempt is replaced by the next initial state, so the file is
-    the same for the same arguments, whatever ``workers`` is. Returns a summary dict.
+    the same for the same arguments, whatever ``workers`` is. Another env (``env_id``, made with
+    ``env_kwargs``) tells its episodes apart by their seed, and one that ships initial states
+    (LIBERO) starts demo k from its placement draw k, never from a shipped state (those are the
+    evaluations'). Returns a summary dict.
     """
+    kwargs = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in (env_kwargs or {}).items()))
+    placement = False
     if env_id is None:
         s = get_suite(suite)
         name, n_tasks, offset = s.name, len(s.tasks), DEMO_INIT_OFFSET
     else:  # another rss-gym env (e.g. Meta-World MT10): episodes are told apart by their seed
         name, n_tasks, offset = env_id, (task_count(env_id) if tasks is None else 0), 0
+        probe = gym.make(env_id, **dict(kwargs))
+        placement = callable(getattr(probe.unwrapped, "init_state_count", None))
+        layout = getattr(probe.unwrapped, "state_layout", None)
+        probe.close()
     task_ids = list(range(n_tasks)) if tasks is None else list(tasks)
     base = DemoJob(
         name, 0, 0, noise=noise, seed=seed, obs_mode=obs_mode, image_size=image_size, env_id=env_id,
-        wrist_camera=wrist_camera,
+        wrist_camera=wrist_camera, env_kwargs=kwargs, placement=placement,
     )  # fmt: skip
     kept: dict[int, list[DemoRun]] = {t: [] for t in task_ids}
     attempts = {t: 0 for t in task_ids}
@@ -79,7 +91,11 @@ def collect_demos(
         "episodes_per_task": episodes_per_task,
         "expert_revision": EXPERT_REVISION,  # rss-gym's scripted experts (Meta-World's are its own)
     }
-    layout = None
+    if env_id is not None:
+        env_args["env_kwargs"] = {k: list(v) if isinstance(v, tuple) else v for k, v in kwargs}
+        env_args["starts"] = "placement" if placement else "seed"
+    else:
+        layout = None
     if env_id is None:
         env_args.update(obs_mode=obs_mode, image_size=image_size)
         if "pixels" in obs_mode:

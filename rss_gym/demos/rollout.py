@@ -7,6 +7,7 @@ import os
 import zlib
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -34,6 +35,10 @@ class DemoJob:
     frame_size: int = 256
     env_id: str | None = None  # an env other than a Tabletop suite (then ``suite`` is only a label)
     wrist_camera: bool = False  # pixel modes: also the eye-in-hand image
+    env_kwargs: tuple[tuple[str, Any], ...] = ()  # what else ``env_id`` is made with (name, value)
+    # an env that ships initial states (LIBERO): start from its placement draw ``init_state``
+    # instead of shipped state ``init_state`` (the scenes evaluations start from)
+    placement: bool = False
 
 
 @dataclass
@@ -61,7 +66,7 @@ class DemoRun:
 def task_count(env_id: str) -> int:
     """How many tasks an env registered by rss-gym has (its ``task=`` choices)."""
     env = gym.make(env_id)
-    names = getattr(env.unwrapped, "names", None)
+    names = getattr(env.unwrapped, "names", None) or getattr(env.unwrapped, "task_names", None)
     env.close()
     if names is None:
         raise ValueError(f"{env_id} does not list its tasks; give them with tasks=")
@@ -72,10 +77,12 @@ _ENVS: dict[tuple, object] = {}
 
 
 def _env(job: DemoJob):
-    key = (job.env_id, job.suite, job.obs_mode, job.image_size, job.frames, job.frame_size, job.wrist_camera)
+    key = (
+        job.env_id, job.suite, job.obs_mode, job.image_size, job.frames, job.frame_size, job.wrist_camera, job.env_kwargs
+    )  # fmt: skip
     if key not in _ENVS:
         if job.env_id is not None:
-            _ENVS[key] = gym.make(job.env_id, render_mode="rgb_array" if job.frames else None)
+            _ENVS[key] = gym.make(job.env_id, render_mode="rgb_array" if job.frames else None, **dict(job.env_kwargs))
         else:
             _ENVS[key] = gym.make(
                 suite(job.suite).env_id,
@@ -95,7 +102,8 @@ def run_demo(job: DemoJob) -> DemoRun:
     if job.env_id is None:
         obs, info = env.reset(seed=job.seed, options={"task": job.task, "init_state": job.init_state})
     elif callable(getattr(env.unwrapped, "init_state_count", None)):  # it ships initial states (LIBERO): the k-th
-        obs, info = env.reset(seed=noise_seed, options={"task": job.task, "init_state": job.init_state})
+        start = "placement" if job.placement else "init_state"
+        obs, info = env.reset(seed=noise_seed, options={"task": job.task, start: job.init_state})
     else:  # no fixed initial states: the k-th episode of a task is the one of this seed
         obs, info = env.reset(seed=noise_seed, options={"task": job.task})
     policy = expert(env, noise=job.noise, seed=noise_seed)

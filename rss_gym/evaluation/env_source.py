@@ -24,9 +24,10 @@ env rss-gym registers, and a user's own env wrapped in ``LanguageConditioned``. 
 from __future__ import annotations
 
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import cache
+from typing import Any
 
 import gymnasium as gym
 from gymnasium import spaces
@@ -64,15 +65,19 @@ class EnvSource:
         return self.suite is not None or (self.env_id or "").startswith("rss_gym/")
 
     def make(
-        self, obs_mode: str = "state", image_size: int | tuple[int, int] = 128, wrist_camera: bool = False
-    ) -> gym.Env:
+        self, obs_mode: str = "state", image_size: int | tuple[int, int] = 128, wrist_camera: bool = False,
+        env_kwargs: Mapping[str, Any] | None = None,
+    ) -> gym.Env:  # fmt: skip
         """A new env. ``obs_mode`` / ``image_size`` go to the Tabletop suites always (and
-        ``wrist_camera`` when asked), to other envs only when they ask for more than the state (an
-        env that does not take them says so)."""
+        ``wrist_camera`` when asked), to other envs only when they ask for more than the state;
+        ``env_kwargs`` (a policy's, e.g. LIBERO's ``object_states``) go to every env. An env that
+        does not take one says so."""
         wrist = {"wrist_camera": True} if wrist_camera else {}
+        kwargs = dict(env_kwargs or {})
         if self.suite is not None:
-            return gym.make(get_suite(self.suite).env_id, obs_mode=obs_mode, image_size=image_size, **wrist)
+            return gym.make(get_suite(self.suite).env_id, obs_mode=obs_mode, image_size=image_size, **wrist, **kwargs)
         extra = {} if obs_mode == "state" else {"obs_mode": obs_mode, "image_size": image_size, **wrist}
+        extra.update(kwargs)
         return gym.make(self.env_id, **extra) if self.env_id is not None else _factory(self.name)(**extra)
 
     def reset_args(self, task: int, init_state: int, episode_seed: int) -> tuple[int, dict | None, int | None]:

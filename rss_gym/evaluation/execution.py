@@ -32,7 +32,7 @@ from rss_gym.evaluation.units import PolicyEpisode, Unit, cell_episodes, chunked
 from rss_gym.language.registry import format_spec, parse_spec
 
 BACKENDS = ("local", "ray")
-_worker: dict[str, Any] = {"actors": {}, "pools": {}}  # pools by (obs_mode, image_size, wrist_camera)
+_worker: dict[str, Any] = {"actors": {}, "pools": {}}  # pools by Actor.observation
 
 
 def run_unit(
@@ -53,7 +53,7 @@ def run_unit(
             _worker["actors"][unit.source, device] = load_actor(unit.source, device)
         actor = _worker["actors"][unit.source, device]
         act = actor.lockstep_fn(unit.gamma, unit.flow_steps, unit.guard)
-        if actor.observation not in _worker["pools"]:  # (obs_mode, image_size, wrist_camera)
+        if actor.observation not in _worker["pools"]:  # (obs_mode, image_size, wrist_camera, env_kwargs)
             _worker["pools"][actor.observation] = EnvPool(*actor.observation)
         pool = _worker["pools"][actor.observation]
     threads = torch.get_num_threads()
@@ -131,7 +131,8 @@ def evaluate(
     is a Tabletop suite (``"goal"``), any Gymnasium id whose observation carries the instruction
     (``"rss_gym/MetaWorldMT10Lang-v0"``), or a callable of no arguments returning such an env
     (e.g. your env wrapped in ``LanguageConditioned``). The env's ``obs_mode`` and ``image_size``
-    default to what the policy declares (``obs_keys``: state, ``image``, ``wrist_image``).
+    default to what the policy declares (``obs_keys``: state, ``image``, ``wrist_image``); the
+    env is also made with the policy's ``env_kwargs`` (e.g. LIBERO's ``object_states``), if any.
     ``env_threads`` threads step the envs (default: one per core for rss-gym's own envs without
     cameras, else 1; see :func:`~rss_gym.evaluation.rollouts.env_threads`); the rows do not
     depend on it.
@@ -154,9 +155,9 @@ def evaluate(
         training="base", head="", adapt_steps=None, gamma=g, flow_steps=None,
     )  # fmt: skip
     actor = Actor(policy, device)
-    mode, size, wrist = actor.observation
+    mode, size, wrist, env_kwargs = actor.observation
     act = actor.lockstep_fn(g)
-    pool = EnvPool(obs_mode or mode, image_size or size, wrist)
+    pool = EnvPool(obs_mode or mode, image_size or size, wrist, env_kwargs)
     threads = env_threads_for(env_threads, pool, [source.name])
     rows: list[EpisodeRow] = []
     try:

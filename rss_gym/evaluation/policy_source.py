@@ -132,17 +132,20 @@ class Actor:
         self.inputs = policy_inputs(policy)
 
     @property
-    def observation(self) -> tuple[str, int | tuple[int, int], bool]:
-        """The env's ``(obs_mode, image_size, wrist_camera)`` for this policy, from the keys it
-        declares (``obs_keys``: state, ``image``, ``wrist_image``) and its ``image_size`` (its own
-        or its config's); a policy that declares none gets state vectors."""
+    def observation(self) -> tuple[str, int | tuple[int, int], bool, tuple]:
+        """The env's ``(obs_mode, image_size, wrist_camera, env_kwargs)`` for this policy, from the
+        keys it declares (``obs_keys``: state, ``image``, ``wrist_image``), its ``image_size`` and
+        its ``env_kwargs`` (its own or its config's: what else the env is made with, e.g. LIBERO's
+        ``object_states``), the last as sorted ``(name, value)`` pairs; a policy that declares none
+        gets state vectors."""
         keys = getattr(self.policy, "obs_keys", None) or ("state",)
         mode = "+".join(name for key, name in (("state", "state"), ("image", "pixels")) if key in keys)
-        size = getattr(self.policy, "image_size", None) or getattr(
-            getattr(self.policy, "config", None), "image_size", None
-        )
+        config = getattr(self.policy, "config", None)
+        size = getattr(self.policy, "image_size", None) or getattr(config, "image_size", None)
         size = size if isinstance(size, int) else tuple(size) if size else 128
-        return mode or "state", size, "wrist_image" in keys
+        kwargs = getattr(self.policy, "env_kwargs", None) or getattr(config, "env_kwargs", None) or {}
+        frozen = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in dict(kwargs).items()))
+        return mode or "state", size, "wrist_image" in keys, frozen
 
     def act_fn(self, gamma: float = 1.0, flow_steps: int | None = None, guard: float | None = None) -> ActFn:
         """Batched observations -> the (N, action_dim) actions to execute now (steered at ``gamma``,

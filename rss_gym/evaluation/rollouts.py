@@ -7,7 +7,7 @@ import os
 import time
 import traceback
 import zlib
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -73,8 +73,12 @@ def episode(suite: str, task: int, init_state: int, perturbation: str = "origin"
 class EnvPool:
     """Envs of each env name, made once and reused across batches (making one costs ~35 ms)."""
 
-    def __init__(self, obs_mode: str = "state", image_size: int | tuple[int, int] = 128, wrist_camera: bool = False):
+    def __init__(
+        self, obs_mode: str = "state", image_size: int | tuple[int, int] = 128, wrist_camera: bool = False,
+        env_kwargs: Mapping[str, Any] | Iterable[tuple[str, Any]] = (),
+    ):  # fmt: skip
         self.obs_mode, self.image_size, self.wrist_camera = obs_mode, image_size, wrist_camera
+        self.env_kwargs = dict(env_kwargs)  # what else every env is made with (a policy's env_kwargs)
         self._free, self._all = {}, []
 
     def take(self, suite: str, perturbation: str, rewrites: dict | None = None, seed: int | None = None) -> gym.Env:
@@ -83,7 +87,7 @@ class EnvPool:
         if free:
             base = free.pop()
         else:
-            base = env_source(suite).make(self.obs_mode, self.image_size, self.wrist_camera)
+            base = env_source(suite).make(self.obs_mode, self.image_size, self.wrist_camera, self.env_kwargs)
             self._all.append(base)
         return InstructionNoise(base, perturbation, seed=seed, rewrites=rewrites)
 

@@ -6,7 +6,7 @@ import contextlib
 import os
 import threading
 import zlib
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -14,7 +14,7 @@ import numpy as np
 from gymnasium import spaces
 
 from rss_gym.envs.libero.expert import LiberoExpert
-from rss_gym.envs.libero.object_state import ObjectLayout, object_layout, read_object_state
+from rss_gym.envs.libero.object_state import ObjectLayout, object_layout, object_state_suites, read_object_state
 from rss_gym.envs.libero.offline_import import import_libero
 from rss_gym.envs.libero.suites import LiberoTask, check_suite, init_states, suite_tasks
 from rss_gym.envs.task_choice import task_index
@@ -55,7 +55,9 @@ class LiberoEnv(gym.Env):
     (3), its orientation as an axis-angle (3) and the two finger joints (2), as openpi's and
     LeRobot's LIBERO evaluations build it (:data:`PROPRIO_LAYOUT`); with ``object_states=True``
     followed by every movable object's position and quaternion and each fixture's pose and joints
-    (``state_layout`` names the slices, :mod:`rss_gym.envs.libero.object_state`); ``"image"``
+    of the suite's tasks (``object_states=["libero_object", "libero_spatial"]``: of these suites'
+    tasks, one layout for a policy trained on both; ``state_layout`` names the slices,
+    ``state_slots()`` groups them by object, :mod:`rss_gym.envs.libero.object_state`); ``"image"``
     (agentview) and with ``wrist_camera=True`` ``"wrist_image"`` (eye-in-hand), uint8
     ``image_size`` RGB, turned 180 degrees as LeRobot and openpi turn them (``[::-1, ::-1]``).
     Without pixels the scene has no offscreen renderer at all.
@@ -63,7 +65,10 @@ class LiberoEnv(gym.Env):
     Action: 7-D in [-1, 1], LIBERO's OSC_POSE at 20 Hz (delta position, delta axis-angle, gripper:
     -1 opens, +1 closes). ``reset(options={"task": t, "init_state": k})`` picks the task (index,
     name or language) and the k-th of its shipped initial states; by default ``task`` (else one
-    drawn by the seed) and an initial state drawn by the seed. After the state is set the arm
+    drawn by the seed) and an initial state drawn by the seed. ``reset(options={"task": t,
+    "placement": k})`` instead places the scene anew with LIBERO's own placement sampler (as its
+    initial states were made), draw k of a seed of (suite, task, k): scenes apart from the
+    shipped states, which evaluations use (rss-gym's demonstrations start from these). After the state is set the arm
     waits :data:`WAIT_STEPS` steps with ``[0, 0, 0, 0, 0, 0, -1]`` inside ``reset``, as the field's
     evaluations do. The fixtures' placement, which LIBERO draws from numpy's global generator
     at each reset and the initial states do not hold, is drawn from a seed of (suite, task,
@@ -82,7 +87,7 @@ class LiberoEnv(gym.Env):
         obs_mode: str = "state",
         image_size: int | tuple[int, int] = 128,
         wrist_camera: bool = False,
-        object_states: bool = False,
+        object_states: bool | str | Sequence[str] = False,
         assets: str | os.PathLike | None = None,
         render_mode: str | None = None,
         render_size: tuple[int, int] = (256, 256),
@@ -94,6 +99,7 @@ class LiberoEnv(gym.Env):
             raise ValueError(
                 f"object_states=True extends 'state', which obs_mode {obs_mode!r} has not; use 'state' or 'state+pixels'"
             )
+        layout_suites = object_state_suites(self.suite, object_states)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']}")
         import_libero(assets)
@@ -103,7 +109,7 @@ class LiberoEnv(gym.Env):
         self.cameras = ((AGENTVIEW, WRIST) if wrist_camera else (AGENTVIEW,)) if "pixels" in obs_mode else ()
         self.fixed_task = None if task is None else self._task_index(task)
 
-        self.objects: ObjectLayout | None = object_layout(suite) if object_states else None
+        self.objects: ObjectLayout | None = object_layout(layout_suites) if layout_suites else None
         self.state_layout = dict(PROPRIO_LAYOUT)
         if self.objects is not None:
             self.state_layout.update({k: slice(8 + s.start, 8 + s.stop) for k, s in self.objects.slices.items()})
@@ -120,6 +126,7 @@ class LiberoEnv(gym.Env):
         self.task = self.tasks[self.fixed_task or 0]
         self.instruction = self._instruction(self.task)
         self.init_state: int | None = None
+        self.placement: int | None = None  # the placement draw of the episode, when not a shipped state
         self._libero = None  # hf-libero's ControlEnv of self.task, made at the first reset
         self._libero_task: LiberoTask | None = None
         self._renders = bool(self.cameras) or render_mode is not None
@@ -170,8 +177,14 @@ class LiberoEnv(gym.Env):
             hard_reset=False,
         )
 
-    def _reset_libero(self, task: LiberoTask, k: int) -> dict:
-        """Start initial state ``k`` of ``task`` and wait: robosuite's observation after the wait."""
+    def state_slots(self) -> list[list[int]]:
+        """Each object's and fixture's entries in the state (-1 pads), for a policy's pointer; an
+        env without object states has none."""
+        return self.objects.slots(8) if self.objects is not None else []
+
+    def _reset_libero(self, task: LiberoTask, k: int, placement: bool = False) -> dict:
+        """Start initial state ``k`` of ``task`` (with ``placement``: LIBERO's placement draw k)
+        and wait: robosuite's observation after the wait."""
         camera_obs = [f"{c}_image" for c in self.cameras]
         if self._libero_task != task or (self._renders and self._render_thread != threading.get_ident()):
             self.close()
@@ -181,13 +194,15 @@ class LiberoEnv(gym.Env):
         env, robosuite_env = self._libero, self._libero.env
         for name in camera_obs:  # rendered only for the last wait step: the other steps' images are not seen
             robosuite_env.modify_observable(name, "enabled", False)
-        with seeded_global_numpy(zlib.crc32(f"{self.suite}/{task.name}/{k}".encode())):
+        draw = f"{self.suite}/{task.name}/placement{k}" if placement else f"{self.suite}/{task.name}/{k}"
+        with seeded_global_numpy(zlib.crc32(draw.encode())):
             env.reset()
         # A soft reset keeps the gripper's last command, a hard one builds the gripper anew: without
         # this the same initial state settles differently after an episode that closed the gripper.
         for robot in env.robots:
             robot.gripper.current_action = np.zeros(robot.gripper.dof)
-        raw = env.set_init_state(init_states(task.init_states_file)[k])
+        if not placement:
+            env.set_init_state(init_states(task.init_states_file)[k])
         for step in range(WAIT_STEPS):
             if step == WAIT_STEPS - 1 and camera_obs:
                 clock = robosuite_env._observables["robot0_eef_pos"]
@@ -224,6 +239,7 @@ class LiberoEnv(gym.Env):
             "task_id": f"{self.suite}/{self.task.name}",
             "task_index": self.task.index,
             "init_state": self.init_state,
+            "placement": self.placement,
             "bddl_instruction": self.task.bddl_language,
         }
 
@@ -238,14 +254,25 @@ class LiberoEnv(gym.Env):
             i = int(self.np_random.integers(len(self.tasks)))
         self.task = self.tasks[i]
         n = self.init_state_count()
-        k = options.get("init_state")
-        if k is None:
+        k, placement = options.get("init_state"), options.get("placement")
+        if placement is not None:
+            if k is not None:
+                raise ValueError(f"reset options init_state={k!r} and placement={placement!r}: give one of them")
+            if isinstance(placement, bool) or not isinstance(placement, (int, np.integer)) or placement < 0:
+                raise ValueError(
+                    f"placement must be a whole number >= 0 (a draw of the placement sampler), got {placement!r}"
+                )
+        elif k is None:
             k = int(self.np_random.integers(n))
         elif isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k < n:
             raise ValueError(f"unknown init_state {k!r} of {self.suite} task {i}; valid: 0..{n - 1}")
-        self.init_state = int(k)
+        self.init_state = None if placement is not None else int(k)
+        self.placement = None if placement is None else int(placement)
         self.instruction = self._instruction(self.task)
-        raw = self._reset_libero(self.task, self.init_state)
+        if placement is not None:
+            raw = self._reset_libero(self.task, self.placement, placement=True)
+        else:
+            raw = self._reset_libero(self.task, self.init_state)
         info = self._info(bool(self._libero.check_success()))
         info["alternatives"] = sorted({self._instruction(t) for t in self.tasks} - {self.instruction})
         info["intent"] = parse_instruction(self.instruction)

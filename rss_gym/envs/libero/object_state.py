@@ -1,20 +1,36 @@
-"""The object part of a LIBERO state vector: one layout per suite, over every task's objects.
+"""The object part of a LIBERO state vector: one layout over every task's objects of one suite
+(or of several, for a policy trained on them together).
 
-Each movable object of any task of the suite has its position (3) and quaternion (4, x y z w,
+Each movable object of any task of the suites has its position (3) and quaternion (4, x y z w,
 as robosuite's observations); each fixture that is an object (cabinet, stove, microwave, rack,
 caddy, shelf; not the table the scene stands on) has its position, quaternion and the positions
-of its joints (drawers, door, knob), when it has joints. A policy trained on several tasks of a
-suite reads them all from one layout; what a task's scene lacks reads as zeros.
+of its joints (drawers, door, knob), when it has joints. A policy trained on several tasks
+reads them all from one layout; what a task's scene lacks reads as zeros.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
 
-from rss_gym.envs.libero.suites import suite_tasks
+from rss_gym.envs.libero.suites import check_suite, suite_tasks
+
+
+def object_state_suites(suite: str, object_states: bool | str | Sequence[str]) -> tuple[str, ...]:
+    """The suites whose objects an env of ``suite`` lays out in its state: none (``False``), its
+    own (``True``), or the ones named (its own among them: a policy trained on several suites
+    reads every scene in their common layout), sorted."""
+    if isinstance(object_states, bool):
+        return (suite,) if object_states else ()
+    names = (object_states,) if isinstance(object_states, str) else tuple(object_states)
+    for name in names:
+        check_suite(name)
+    if suite not in names:
+        raise ValueError(f"object_states={list(names)} leaves out the env's own suite {suite!r}; name it too")
+    return tuple(sorted(set(names)))
 
 
 @dataclass(frozen=True)
@@ -31,12 +47,27 @@ class ObjectLayout:
     def size(self) -> int:
         return max((s.stop for s in self.slices.values()), default=0)
 
+    def slots(self, offset: int) -> list[list[int]]:
+        """Each object's and fixture's entries in a state vector where the object part starts at
+        ``offset``, padded with -1 to one width: the entities of a policy's pointer
+        (:class:`~rss_gym.policies.obs_encoders.SlotPointer`)."""
+        names = [*self.objects, *self.fixtures]
+        parts = ("pos", "quat", "joints")
+        rows = [
+            [offset + i for part in parts if (s := self.slices.get(f"{n}_{part}")) for i in range(s.start, s.stop)]
+            for n in names
+        ]
+        width = max((len(r) for r in rows), default=0)
+        return [r + [-1] * (width - len(r)) for r in rows]
+
 
 @cache
-def object_layout(suite: str) -> ObjectLayout:
-    """The layout of ``suite``'s object states, read from its tasks' BDDL files and LIBERO's object
-    classes (no scene is built). Objects, then fixtures, each by name."""
-    tasks = suite_tasks(suite)  # imports hf-libero the offline way first
+def object_layout(suites: str | tuple[str, ...]) -> ObjectLayout:
+    """The layout of the object states of ``suites``' tasks (one suite's name, or a tuple of them),
+    read from the tasks' BDDL files and LIBERO's object classes (no scene is built). Objects, then
+    fixtures, each by name."""
+    names = (suites,) if isinstance(suites, str) else tuple(suites)
+    tasks = [t for name in names for t in suite_tasks(name)]  # imports hf-libero the offline way first
     from libero.libero.envs.bddl_utils import robosuite_parse_problem
     from libero.libero.envs.objects import get_object_dict, get_object_fn
 
