@@ -33,6 +33,7 @@ from rss_gym.language import perturb as apply
 from rss_gym.language.registry import parse_spec
 from rss_gym.language.rewrite_sources import GRAMMAR, PACKAGED
 from rss_gym.policies.protocol import resolve_device
+from rss_gym.registration import LIBERO_SUITES
 from rss_gym.tasks import suite, suites, tasks
 from rss_gym.video import VideoWriter, caption
 
@@ -133,7 +134,15 @@ def main(debug: bool) -> None:
     help="comma-separated suites or 'all' (several: one file per suite, OUT's name + _<suite>)",
 )
 @click.option(
-    "--env", "env_id", default=None, help="instead of --suites: another rss-gym env, e.g. rss_gym/MetaWorldMT10Lang-v0"
+    "--env",
+    "env_id",
+    default=None,
+    help="instead of --suites: another rss-gym env, e.g. rss_gym/MetaWorldMT10Lang-v0 or libero_object",
+)
+@click.option(
+    "--env-kwargs",
+    default=None,
+    help="with --env: JSON of what else the env is made with, e.g. '{\"object_states\": true}' (LIBERO)",
 )
 @click.option("--episodes-per-task", default=50, show_default=True, type=COUNT)
 @click.option("--out", required=True, type=click.Path(dir_okay=False), help="HDF5 file to write")
@@ -164,8 +173,8 @@ def main(debug: bool) -> None:
 )
 @OVERWRITE
 def collect(
-    suite_names, env_id, episodes_per_task, out, tasks, noise, obs_mode, image_size, wrist_camera, seed, workers,
-    policy_source, beta, overwrite,
+    suite_names, env_id, env_kwargs, episodes_per_task, out, tasks, noise, obs_mode, image_size, wrist_camera, seed,
+    workers, policy_source, beta, overwrite,
 ) -> None:  # fmt: skip
     """Collect scripted-expert demonstrations into a robomimic-layout HDF5 file.
 
@@ -176,6 +185,12 @@ def collect(
         raise click.UsageError("give --suites or --env")
     if policy_source is not None and env_id is not None:
         raise click.UsageError("--policy rolls out on Tabletop --suites (their expert labels any state)")
+    if env_kwargs is not None and env_id is None:
+        raise click.UsageError("--env-kwargs goes with --env")
+    kwargs = json.loads(env_kwargs) if env_kwargs else {}
+    if not isinstance(kwargs, dict):
+        raise click.BadParameter(f"{env_kwargs!r} is not a JSON object of keyword arguments", param_hint="--env-kwargs")
+    env_id = LIBERO_SUITES[env_id][0] if env_id in LIBERO_SUITES else env_id
     names = [None] if env_id is not None else _suites(suite_names)
     paths = [Path(out)] if env_id is not None else _suite_outputs(out, names)
     for path in paths:  # before any episode runs
@@ -201,6 +216,7 @@ def collect(
             workers,
             env_id=env_id,
             wrist_camera=wrist_camera,
+            env_kwargs=kwargs,
         )
         click.echo(json.dumps(summary))
         click.echo(f"wrote {summary['demos']} demos to {path}")

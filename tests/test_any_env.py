@@ -131,3 +131,25 @@ def test_rss_gym_eval_on_a_users_own_env_by_module_and_factory(tmp_path):
     assert all(r.actions_digest == executed_digest(r.instruction, r.gamma, r.steps) for r in rows)
     assert all(r.success for r in rows if r.gamma == 3.0 and r.perturbation == "Origin")
     assert "| benchmark_fixtures.user_env:make |" in (out / "report.md").read_text()
+
+
+class SteppedCarPolicy(CountingPolicy):
+    """Declares what its env is made with (``env_kwargs``), as a LIBERO state policy declares object states."""
+
+    env_kwargs = {"max_episode_steps": 5}
+
+
+def short_mountain_car(max_episode_steps: int = 20):
+    return LanguageConditioned(
+        gym.make("MountainCarContinuous-v0", max_episode_steps=max_episode_steps),
+        instruction=["push the car to the right"],
+        success_fn=lambda env, obs, info: False,
+    )
+
+
+def test_a_policys_env_kwargs_make_every_env_it_is_evaluated_in_and_an_env_that_refuses_them_says_so():
+    plain = evaluate(CountingPolicy(), short_mountain_car, episodes_per_task=2, num_envs=2)
+    declared = evaluate(SteppedCarPolicy(), short_mountain_car, episodes_per_task=2, num_envs=2)
+    assert [r.steps for r in plain] == [20, 20] and [r.steps for r in declared] == [5, 5]
+    with pytest.raises(TypeError, match="made with the policy's env_kwargs .'max_episode_steps': 5."):
+        evaluate(SteppedCarPolicy(), mountain_car, episodes_per_task=1, num_envs=1)

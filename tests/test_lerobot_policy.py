@@ -443,7 +443,7 @@ def test_rss_gym_eval_of_a_lerobot_folder_renders_what_it_declares_and_steers_it
     from rss_gym.evaluation.policy_source import load_actor
 
     actor = load_actor(f"lerobot:{smolvla_folder}", "cpu")
-    assert actor.observation == ("state+pixels", (64, 64), True)
+    assert actor.observation == ("state+pixels", (64, 64), True, ())
     rows = evaluate(actor.policy, "goal", tasks=[0], episodes_per_task=2, num_envs=2, gamma=1.5)
     assert len(rows) == 2 and all(r.error is None and r.steps > 0 and r.method == "+RAS" for r in rows)
     assert all(r.measures["instruction_share"] > 0 for r in rows)

@@ -480,3 +480,53 @@ def test_benchmark_on_libero_trains_a_policy_on_placed_demos_that_evaluation_run
     torch.manual_seed(0)
     rows = evaluate(policy, "libero_object", tasks=[0], episodes_per_task=1, num_envs=1)
     assert len(rows) == 1 and rows[0].error is None and rows[0].steps >= 1
+
+
+def test_libero_demos_are_written_in_libero_dataset_layout_restore_their_states_and_export_to_lerobot(tmp_path):
+    import h5py
+
+    from rss_gym.demos import collect_demos, read_demos
+
+    out = tmp_path / "object.hdf5"
+    summary = collect_demos(
+        None, out, episodes_per_task=1, tasks=[0], obs_mode="state+pixels", image_size=32, wrist_camera=True,
+        workers=1, progress=False, env_id=LIBERO_SUITES["libero_object"][0], env_kwargs={"object_states": True},
+    )  # fmt: skip
+    assert summary["demos"] == 1
+    with h5py.File(out, "r") as f:
+        data, demo = f["data"], f["data/demo_0"]
+        steps = int(demo.attrs["num_samples"])
+        assert sorted(demo["obs"]) == [
+            "agentview_rgb", "ee_ori", "ee_pos", "ee_states", "eye_in_hand_rgb", "gripper_states", "joint_states",
+            "state",
+        ]  # fmt: skip
+        assert demo["obs/agentview_rgb"].shape == (steps, 32, 32, 3) and demo["obs/joint_states"].shape == (steps, 7)
+        np.testing.assert_allclose(demo["obs/ee_states"][:, :3], demo["obs/ee_pos"][()])
+        np.testing.assert_allclose(demo["obs/ee_pos"][()], demo["obs/state"][:, :3], atol=1e-6)  # the same eef
+        np.testing.assert_allclose(demo["obs/gripper_states"][()], demo["obs/state"][:, 6:8], atol=1e-6)
+        assert data.attrs["env_name"] == LIBERO_SUITES["libero_object"][0] and int(data.attrs["num_demos"]) == 1
+        import json
+
+        bddl = json.loads(data.attrs["bddl_file_name"])
+        assert list(bddl) == ["0"] and bddl["0"].endswith(".bddl") and Path(bddl["0"]).exists()
+        assert json.loads(data.attrs["env_args"])["starts"] == "placement"
+        states, observed, placement = demo["states"][()], demo["obs/state"][()], int(demo.attrs["init_state"])
+    (read,) = read_demos(out)
+    assert read.obs["image"].shape == (steps, 32, 32, 3) and read.obs["wrist_image"].shape == (steps, 32, 32, 3)
+    env = gym.make(LIBERO_SUITES["libero_object"][0], object_states=True)
+    try:
+        env.reset(options={"task": 0, "placement": placement})
+        obs = env.unwrapped.set_state(states[5])
+        np.testing.assert_allclose(obs["state"], observed[5], atol=1e-5)  # the demo's sixth step, restored
+    finally:
+        env.close()
+    pytest.importorskip("pyarrow")
+    from rss_gym.demos.lerobot import export_lerobot
+
+    export_lerobot(out, tmp_path / "lerobot", fps=20)
+    info = json.loads((tmp_path / "lerobot" / "meta" / "info.json").read_text())
+    assert (
+        info["fps"] == 20
+        and info["total_frames"] == steps
+        and info["features"]["observation.state"]["shape"] == [observed.shape[1]]
+    )

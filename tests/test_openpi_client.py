@@ -368,7 +368,7 @@ def test_rss_gym_evaluates_and_steers_a_served_policy_on_the_cameras_it_reads():
 
     with LoopbackServer(lambda obs: {"actions": chunk(obs["prompt"])}) as server:
         actor = load_actor(f"openpi://127.0.0.1:{server.port}?execute=2")
-        assert actor.observation == ("state+pixels", 128, True)
+        assert actor.observation == ("state+pixels", 128, True, ())
         rows = {g: evaluate(actor.policy, "goal", tasks=[0], episodes_per_task=1, num_envs=1, gamma=g) for g in (1, 2)}
         first = server.requests[0]
         assert first["observation/image"].shape == (128, 128, 3) and first["observation/state"].shape == (184,)

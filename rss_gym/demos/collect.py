@@ -94,9 +94,10 @@ def collect_demos(
     if env_id is not None:
         env_args["env_kwargs"] = {k: list(v) if isinstance(v, tuple) else v for k, v in kwargs}
         env_args["starts"] = "placement" if placement else "seed"
+        if obs_mode != "state":  # what the env was asked for beyond its default observation
+            env_args.update(obs_mode=obs_mode, image_size=image_size, camera="agentview", wrist_camera=wrist_camera)
+        layout = layout if "state" in obs_mode else None
     else:
-        layout = None
-    if env_id is None:
         env_args.update(obs_mode=obs_mode, image_size=image_size)
         if "pixels" in obs_mode:
             env_args["camera"] = "agentview"

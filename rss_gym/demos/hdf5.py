@@ -14,6 +14,13 @@ expert's, and ``relabelled_by`` holds JSON of how it was run: beta, round). ``da
 field's [start, stop)). ``mask/train`` and ``mask/heldout`` list the demos of each task split
 (robomimic filter keys). Files written before ``next_obs``, ``states`` and the camera key names
 read the same.
+
+Demonstrations of LIBERO (``rss_gym/Libero*`` envs) follow LIBERO's own datasets too: the images
+are ``obs/agentview_rgb`` and ``obs/eye_in_hand_rgb``, ``obs`` also holds its proprioception keys
+(``gripper_states``, ``joint_states``, ``ee_states``, ``ee_pos``, ``ee_ori``) beside ``state``,
+``states`` are MuJoCo's flattened states as in LIBERO's files, and ``data`` has LIBERO's
+``env_name``, ``num_demos`` and ``bddl_file_name`` (the suite's tasks' BDDL files, by task index,
+as JSON). A file holds a suite (LIBERO's hold one task each), told apart by ``task_index``.
 """
 
 from __future__ import annotations
@@ -53,9 +60,16 @@ ROBOMIMIC_GYM_TYPE = 2  # robomimic.envs.env_base.EnvType.GYM_TYPE
 WRIST_KEY = "robot0_eye_in_hand_image"  # robomimic's (and LIBERO's) name of the eye-in-hand image
 
 
-def camera_key(key: str, camera: str) -> str:
+#: LIBERO's own names of the two cameras' images in its datasets
+LIBERO_IMAGE_KEYS = {"image": "agentview_rgb", "wrist_image": "eye_in_hand_rgb"}
+
+
+def camera_key(key: str, camera: str, libero: bool = False) -> str:
     """The file's name of an observation key: robomimic's ``<camera>_image`` for the image, and
-    ``robot0_eye_in_hand_image`` for the wrist camera's."""
+    ``robot0_eye_in_hand_image`` for the wrist camera's; in a file of LIBERO demonstrations,
+    LIBERO's ``agentview_rgb`` and ``eye_in_hand_rgb``."""
+    if libero and key in LIBERO_IMAGE_KEYS:
+        return LIBERO_IMAGE_KEYS[key]
     return f"{camera}_image" if key == "image" else WRIST_KEY if key == "wrist_image" else key
 
 
@@ -71,7 +85,9 @@ def write_demos(
     """Write the recorded expert ``runs`` to ``path`` atomically (temp file, then rename); returns how many."""
     masks: dict[str, list[str]] = {"train": [], "heldout": []}
     camera = env_args.get("camera", "agentview")
+    libero = str(env_args.get("env_id", "")).startswith("rss_gym/Libero")
     instructions: dict[str, None] = {}
+    bddl_files: dict[str, str] = {}
     n = total = 0
     with atomic_path(path, suffix=".hdf5.tmp") as tmp, h5py.File(tmp, "w") as f:
         data = f.create_group("data")
@@ -81,7 +97,8 @@ def write_demos(
             for group, obs in (("obs", run.obs), ("next_obs", run.next_obs)):
                 for key, arr in obs.items():
                     compression = "gzip" if key.endswith("image") else None
-                    g.create_dataset(f"{group}/{camera_key(key, camera)}", data=arr, compression=compression)
+                    name_in_file = camera_key(key, camera, libero)
+                    g.create_dataset(f"{group}/{name_in_file}", data=arr, compression=compression)
             if run.states is not None:
                 g.create_dataset("states", data=run.states)
             g.create_dataset("actions", data=run.actions)
@@ -103,11 +120,17 @@ def write_demos(
             if run.relabelled is not None:  # a DAgger rollout: the labels are the expert's, the actions the policy's
                 g.attrs["relabelled_by"] = json.dumps({"source": "dagger", **run.relabelled})
             masks[split].append(name)
+            if libero and run.bddl_file:
+                bddl_files[str(run.job.task)] = run.bddl_file
             instructions.setdefault(run.instruction, None)
             total += len(run.actions)
             n += 1
         data.attrs["env_args"] = json.dumps(robomimic_env_args(env_args))
         data.attrs["total"] = total
+        data.attrs["num_demos"] = n
+        if libero:
+            data.attrs["env_name"] = str(env_args["env_id"])
+            data.attrs["bddl_file_name"] = json.dumps(bddl_files)
         texts = list(instructions)
         data.attrs["problem_info"] = json.dumps(
             {
@@ -138,6 +161,7 @@ def read_demos(path: str | Path, split: str | None = None, obs_keys: tuple[str, 
         for name in names:
             g = f["data"][name]
             names = {f"{camera}_image": "image", WRIST_KEY: "wrist_image"}  # older files: "image"
+            names.update({v: k for k, v in LIBERO_IMAGE_KEYS.items()})
             stored = {names.get(k, k): k for k in g["obs"]}
             keys = obs_keys or tuple(stored)
             demos.append(

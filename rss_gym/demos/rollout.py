@@ -61,6 +61,7 @@ class DemoRun:
     # A policy's rollout relabelled by the expert (DAgger), with what it was run with (beta,
     # round, ...); None for an expert demonstration.
     relabelled: dict | None = None
+    bddl_file: str | None = None  # a LIBERO task's BDDL file
 
 
 def task_count(env_id: str) -> int:
@@ -81,8 +82,14 @@ def _env(job: DemoJob):
         job.env_id, job.suite, job.obs_mode, job.image_size, job.frames, job.frame_size, job.wrist_camera, job.env_kwargs
     )  # fmt: skip
     if key not in _ENVS:
-        if job.env_id is not None:
-            _ENVS[key] = gym.make(job.env_id, render_mode="rgb_array" if job.frames else None, **dict(job.env_kwargs))
+        if job.env_id is not None:  # the obs mode only when it asks for more than the state, as evaluation makes it
+            wrist = {"wrist_camera": True} if job.wrist_camera else {}
+            pixels = (
+                {} if job.obs_mode == "state" else {"obs_mode": job.obs_mode, "image_size": job.image_size, **wrist}
+            )
+            _ENVS[key] = gym.make(
+                job.env_id, render_mode="rgb_array" if job.frames else None, **pixels, **dict(job.env_kwargs)
+            )
         else:
             _ENVS[key] = gym.make(
                 suite(job.suite).env_id,
@@ -108,7 +115,10 @@ def run_demo(job: DemoJob) -> DemoRun:
         obs, info = env.reset(seed=noise_seed, options={"task": job.task})
     policy = expert(env, noise=job.noise, seed=noise_seed)
     keys = [k for k in obs if k != "instruction"]
-    obs_log: dict[str, list] = {k: [] for k in keys}
+    # an env's own dataset keys (LIBERO's proprioception under the names its datasets use)
+    dataset_obs = getattr(env.unwrapped, "dataset_obs", None) if job.record else None
+    extra = list(dataset_obs()) if dataset_obs is not None else []
+    obs_log: dict[str, list] = {k: [] for k in [*keys, *extra]}
     actions, rewards, dones, frames = [], [], [], []
     if job.frames:
         frames.append(env.render())
@@ -120,6 +130,9 @@ def run_demo(job: DemoJob) -> DemoRun:
         if job.record:
             for k in keys:
                 obs_log[k].append(obs[k])
+            if extra:
+                for k, v in dataset_obs().items():
+                    obs_log[k].append(v)
             if get_state is not None:
                 states.append(get_state())
         obs, reward, terminated, truncated, info = env.step(action)
@@ -135,9 +148,12 @@ def run_demo(job: DemoJob) -> DemoRun:
             success = bool(info["is_success"])
             break
     run = DemoRun(job, obs["instruction"], info["task_id"], success, length, frames=frames)
+    bddl = getattr(getattr(env.unwrapped, "task", None), "bddl_file", None)
+    run.bddl_file = None if bddl is None else str(bddl)
     if job.record:
         run.obs = {k: np.asarray(v) for k, v in obs_log.items()}
-        run.next_obs = {k: np.concatenate([run.obs[k][1:], np.asarray(obs[k])[None]]) for k in keys}
+        last = {**obs, **(dataset_obs() if extra else {})}
+        run.next_obs = {k: np.concatenate([run.obs[k][1:], np.asarray(last[k])[None]]) for k in run.obs}
         run.states = np.asarray(states, dtype=np.float64) if states else None
         run.actions = np.asarray(actions, dtype=np.float32)
         run.executed_actions = np.asarray(executed, dtype=np.float32)

@@ -74,11 +74,18 @@ class EnvSource:
         does not take one says so."""
         wrist = {"wrist_camera": True} if wrist_camera else {}
         kwargs = dict(env_kwargs or {})
-        if self.suite is not None:
-            return gym.make(get_suite(self.suite).env_id, obs_mode=obs_mode, image_size=image_size, **wrist, **kwargs)
-        extra = {} if obs_mode == "state" else {"obs_mode": obs_mode, "image_size": image_size, **wrist}
-        extra.update(kwargs)
-        return gym.make(self.env_id, **extra) if self.env_id is not None else _factory(self.name)(**extra)
+        try:
+            if self.suite is not None:
+                return gym.make(
+                    get_suite(self.suite).env_id, obs_mode=obs_mode, image_size=image_size, **wrist, **kwargs
+                )
+            extra = {} if obs_mode == "state" else {"obs_mode": obs_mode, "image_size": image_size, **wrist}
+            extra.update(kwargs)
+            return gym.make(self.env_id, **extra) if self.env_id is not None else _factory(self.name)(**extra)
+        except TypeError as e:
+            if not kwargs:
+                raise
+            raise TypeError(f"env {self.name!r} made with the policy's env_kwargs {kwargs}: {e}") from e
 
     def reset_args(self, task: int, init_state: int, episode_seed: int) -> tuple[int, dict | None, int | None]:
         """``(seed, options, noise_seed)``: the reset that starts initial state ``init_state`` of

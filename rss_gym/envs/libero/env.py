@@ -128,7 +128,9 @@ class LiberoEnv(gym.Env):
         self.init_state: int | None = None
         self.placement: int | None = None  # the placement draw of the episode, when not a shipped state
         self._libero = None  # hf-libero's ControlEnv of self.task, made at the first reset
+        self._raw: dict = {}  # robosuite's last observation
         self._libero_task: LiberoTask | None = None
+        self._built_from_zero = False  # whether the scene is the one built from seed 0 (see _reset_libero)
         self._renders = bool(self.cameras) or render_mode is not None
         self._render_thread: int | None = None  # the thread whose EGL context renders the scene
 
@@ -186,17 +188,33 @@ class LiberoEnv(gym.Env):
         """Start initial state ``k`` of ``task`` (with ``placement``: LIBERO's placement draw k)
         and wait: robosuite's observation after the wait."""
         camera_obs = [f"{c}_image" for c in self.cameras]
-        if self._libero_task != task or (self._renders and self._render_thread != threading.get_ident()):
+        draw = f"{self.suite}/{task.name}/placement{k}" if placement else f"{self.suite}/{task.name}/{k}"
+        # A shipped state sets every object itself, in the scene built from seed 0 (the fixtures,
+        # which have no joints, stand where the build put them).
+        if (
+            self._libero_task != task
+            or (not placement and not self._built_from_zero)
+            or (self._renders and self._render_thread != threading.get_ident())
+        ):
             self.close()
-            with seeded_global_numpy(0):  # building the scene draws a placement too, redrawn below
+            with seeded_global_numpy(0):
                 self._libero, self._libero_task = self._make_libero(task), task
+            self._built_from_zero = True
             self._render_thread = threading.get_ident()
         env, robosuite_env = self._libero, self._libero.env
         for name in camera_obs:  # rendered only for the last wait step: the other steps' images are not seen
             robosuite_env.modify_observable(name, "enabled", False)
-        draw = f"{self.suite}/{task.name}/placement{k}" if placement else f"{self.suite}/{task.name}/{k}"
         with seeded_global_numpy(zlib.crc32(draw.encode())):
-            env.reset()
+            # A placement draw rebuilds the scene (a hard reset): a soft one places objects that
+            # stand on a fixture against stale site positions (a bowl "on the stove" lands off
+            # the table), where a hard reset places them as LIBERO made its initial states.
+            robosuite_env.hard_reset = placement
+            try:
+                env.reset()
+            finally:
+                robosuite_env.hard_reset = False
+        if placement:
+            self._built_from_zero = False
         # A soft reset keeps the gripper's last command, a hard one builds the gripper anew: without
         # this the same initial state settles differently after an episode that closed the gripper.
         for robot in env.robots:
@@ -215,9 +233,44 @@ class LiberoEnv(gym.Env):
             raw, _, _, _ = env.step(NO_OP)
         return raw
 
+    def dataset_obs(self) -> dict[str, np.ndarray]:
+        """The proprioception of the last observation under LIBERO's own dataset keys (its
+        ``scripts/create_dataset.py``): ``gripper_states`` (2), ``joint_states`` (7),
+        ``ee_states`` (end-effector position and axis-angle, 6), ``ee_pos`` and ``ee_ori``; what
+        rss-gym's demonstrations of LIBERO record beside the state, so that LIBERO's loaders and
+        its policies' configs find the keys they read."""
+        from robosuite.utils.transform_utils import quat2axisangle
+
+        raw = self._raw
+        ee = np.concatenate([raw["robot0_eef_pos"], quat2axisangle(np.array(raw["robot0_eef_quat"]))])
+        return {
+            "gripper_states": np.asarray(raw["robot0_gripper_qpos"], dtype=np.float64),
+            "joint_states": np.asarray(raw["robot0_joint_pos"], dtype=np.float64),
+            "ee_states": ee,
+            "ee_pos": ee[:3],
+            "ee_ori": ee[3:],
+        }
+
+    def get_state(self) -> np.ndarray:
+        """The simulator's flattened MuJoCo state (what LIBERO's datasets and initial states hold)."""
+        if self._libero is None:
+            raise gym.error.ResetNeeded("call reset() before get_state()")
+        return np.asarray(self._libero.env.sim.get_state().flatten(), dtype=np.float64)
+
+    def set_state(self, state: np.ndarray) -> dict[str, Any]:
+        """Restore a :meth:`get_state` vector (of the current task's scene); returns the observation there."""
+        if self._libero is None:
+            raise gym.error.ResetNeeded("call reset() before set_state()")
+        self._check_render_thread()
+        sim = self._libero.env.sim
+        sim.set_state_from_flattened(np.asarray(state, dtype=np.float64))
+        sim.forward()
+        return self._obs(self._libero.env._get_observations(force_update=True))
+
     def _obs(self, raw: dict) -> dict[str, Any]:
         from robosuite.utils.transform_utils import quat2axisangle
 
+        self._raw = raw
         obs: dict[str, Any] = {"instruction": self.instruction}
         if "state" in self.obs_mode:
             proprio = [
