@@ -393,14 +393,14 @@ def test_placements_are_libero_scenes_apart_from_the_shipped_states_and_each_the
     env = gym.make(LIBERO_SUITES["libero_object"][0], object_states=True)
     try:
         layout = env.unwrapped.state_layout
-        soup = layout["alphabet_soup_1_pos"]
+        basket = layout["basket_1_pos"]  # LIBERO samples it in a region (the soup of task 0 stands fixed)
         placed = [env.reset(options={"task": 0, "placement": k})[0]["state"] for k in (0, 1, 0)]
         shipped = env.reset(options={"task": 0, "init_state": 0})[0]["state"]
         info = env.reset(options={"task": 0, "placement": 3})[1]
         assert info["placement"] == 3 and info["init_state"] is None
         np.testing.assert_array_equal(placed[0], placed[2])
-        assert np.abs(placed[0][soup] - placed[1][soup]).max() > 0.005  # another draw moves the objects
-        assert np.abs(placed[0][soup] - shipped[soup]).max() > 0.005
+        assert np.abs(placed[0][basket] - placed[1][basket]).max() > 0.005  # another draw moves the objects
+        assert np.abs(placed[0][basket] - shipped[basket]).max() > 0.005
         with pytest.raises(ValueError, match="give one of them"):
             env.reset(options={"task": 0, "placement": 0, "init_state": 0})
         with pytest.raises(ValueError, match="placement must be a whole number >= 0"):
@@ -468,7 +468,7 @@ def test_benchmark_on_libero_trains_a_policy_on_placed_demos_that_evaluation_run
     recorded = env_args(path)
     assert recorded["starts"] == "placement" and recorded["env_kwargs"] == {"object_states": ["libero_object"]}
     demos = read_demos(path)
-    assert len(demos) == 10 and demos[0].obs["state"].shape[1] == 8 + 7 * 13  # 12 objects and the basket
+    assert len(demos) == 10 and demos[0].obs["state"].shape[1] == 8 + 7 * 11  # the suite's 11 objects
     assert demos[0].actions.shape[1] == 7
 
     job = next(j for j in policy_jobs(config) if j.name == "base")
@@ -476,7 +476,7 @@ def test_benchmark_on_libero_trains_a_policy_on_placed_demos_that_evaluation_run
     assert out == tmp_path / "policies" / SHARED / "base"
     policy = load_policy(out)
     assert policy.config.env_kwargs == {"object_states": ["libero_object"]} and policy.config.action_dim == 7
-    assert policy.pointer is not None and len(policy.config.slots) == 13
+    assert policy.pointer is not None and len(policy.config.slots) == 11
     torch.manual_seed(0)
     rows = evaluate(policy, "libero_object", tasks=[0], episodes_per_task=1, num_envs=1)
     assert len(rows) == 1 and rows[0].error is None and rows[0].steps >= 1
@@ -516,8 +516,10 @@ def test_libero_demos_are_written_in_libero_dataset_layout_restore_their_states_
     env = gym.make(LIBERO_SUITES["libero_object"][0], object_states=True)
     try:
         env.reset(options={"task": 0, "placement": placement})
-        obs = env.unwrapped.set_state(states[5])
-        np.testing.assert_allclose(obs["state"], observed[5], atol=1e-5)  # the demo's sixth step, restored
+        obs = env.unwrapped.set_state(states[5])  # the demo's sixth step, restored
+        np.testing.assert_array_equal(env.unwrapped.get_state(), states[5])
+        # robosuite observes a step's positions before its last substep, the restored state after it
+        np.testing.assert_allclose(obs["state"], observed[5], atol=2e-3)
     finally:
         env.close()
     pytest.importorskip("pyarrow")
@@ -530,3 +532,18 @@ def test_libero_demos_are_written_in_libero_dataset_layout_restore_their_states_
         and info["total_frames"] == steps
         and info["features"]["observation.state"]["shape"] == [observed.shape[1]]
     )
+
+
+def test_the_packaged_libero_config_plans_table_1_on_both_suites_at_200_episodes_per_method():
+    from collections import Counter
+
+    from rss_gym.benchmark.config import load_config
+    from rss_gym.benchmark.plan import build_units, env_kwargs, policy_jobs
+    from rss_gym.benchmark.regimes import regime_config
+
+    config = load_config(regime_config("libero-tokens-learned"))
+    assert config.suites == ["libero_spatial", "libero_object"] and config.videos is None
+    assert env_kwargs(config) == {"object_states": ["libero_object", "libero_spatial"]}
+    assert [j.name for j in policy_jobs(config)] == ["base", "mcsi"]
+    per_method = Counter((u.policy, u.gamma) for u in build_units(config, "p") for _ in u.episodes)
+    assert sorted(per_method.values()) == [200] * 4

@@ -147,7 +147,10 @@ def test_every_packaged_regime_is_the_quick_preset_with_its_head_and_null():
     names = regimes()
     assert {f"{h}-{c}" for h in ("gaussian", "flow") for c in ("learned", "trained-empty", "untrained")} <= set(names)
     quick = load_config()
-    for name in names:
+    # the LIBERO regimes run the recipe on LIBERO's suites (their own protocol; the libero venv loads them)
+    libero = [n for n in names if n.startswith("libero-")]
+    assert libero and all(n.removeprefix("libero-") in names for n in libero)
+    for name in [n for n in names if n not in libero]:
         config = load_config(regime_config(name))
         head, convention = name.split("-", 1)
         assert config.name == name and config.policy.head == head

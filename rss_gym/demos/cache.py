@@ -51,7 +51,8 @@ def check_cached(path: str | Path, layout: dict[str, slice] | None = None, **ask
     if recorded_layout is not None and recorded_layout != current:
         size = lambda lay: max(s.stop for s in lay.values())  # noqa: E731
         raise ValueError(
-            f"{path} holds states of another layout ({size(recorded_layout)} entries; this rss-gym's state has "
+            f"{path} holds states of another layout ({size(recorded_layout)} entries; this rss-gym's "
+            f"{'Tabletop state' if layout is None else 'state of that env'} has "
             f"{size(current)}: another version of rss-gym wrote it); move it away or choose another cache"
         )
 
