@@ -11,6 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from rss_gym.envs.libero.object_state import object_layout  # hf-libero is imported only when used
+from rss_gym.envs.libero.suites import suite_tasks
 from rss_gym.registration import LIBERO_SUITES
 from rss_gym.tasks import Suite, suites
 from rss_gym.tasks import suite as tabletop_suite
@@ -37,8 +39,6 @@ def bench_suite(name: str) -> Suite | LiberoSuite:
     """The suite ``name``: a Tabletop suite (``"goal"``) or a LIBERO one (``"libero_goal"``, which
     needs the ``libero`` extra)."""
     if is_libero(name):
-        from rss_gym.envs.libero.suites import suite_tasks
-
         env_id, limit = LIBERO_SUITES[name]
         return LiberoSuite(name, env_id, limit, suite_tasks(name))
     try:
@@ -66,6 +66,4 @@ def libero_env_kwargs(libero_suites: list[str] | tuple[str, ...]) -> dict[str, A
 
 def libero_slots(libero_suites: list[str] | tuple[str, ...]) -> list[list[int]]:
     """The pointer's entities (each object's and fixture's entries) of that state."""
-    from rss_gym.envs.libero.object_state import object_layout
-
     return object_layout(tuple(sorted(set(libero_suites)))).slots(LIBERO_PROPRIO)
