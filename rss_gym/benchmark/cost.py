@@ -35,6 +35,7 @@ from rss_gym.benchmark.plan import (
     training_waves,
 )
 from rss_gym.demos.rollout import DEMO_INIT_OFFSET, DemoJob, run_demo, run_many
+from rss_gym.env_kwargs import frozen_env_kwargs
 from rss_gym.evaluation.policy_source import Actor
 from rss_gym.evaluation.rollouts import EnvPool, episode, run_episodes
 from rss_gym.expert import expert
@@ -117,9 +118,10 @@ def _timed(fn, repeats: int) -> float:
 def _demo_job(suite_name: str, task: int, k: int, noise: float, kwargs: dict) -> DemoJob:
     """The job of demonstration ``k`` of ``task`` as collection runs it (a LIBERO suite's from its placement draws)."""
     if is_libero(suite_name):
-        frozen = tuple(sorted((n, tuple(v) if isinstance(v, list) else v) for n, v in kwargs.items()))
         s = bench_suite(suite_name)
-        return DemoJob(s.env_id, task, k, noise=noise, env_id=s.env_id, env_kwargs=frozen, placement=True)
+        return DemoJob(
+            s.env_id, task, k, noise=noise, env_id=s.env_id, env_kwargs=frozen_env_kwargs(kwargs), placement=True
+        )
     return DemoJob(suite_name, task, DEMO_INIT_OFFSET + k, noise=noise)
 
 

@@ -12,6 +12,7 @@ from tqdm import tqdm
 
 from rss_gym.demos.hdf5 import write_demos
 from rss_gym.demos.rollout import DEMO_INIT_OFFSET, DemoJob, DemoRun, run_demo, run_many, task_count
+from rss_gym.env_kwargs import frozen_env_kwargs
 from rss_gym.envs.scripted_expert import EXPERT_REVISION
 from rss_gym.envs.tabletop.env import state_layout
 from rss_gym.tasks import suite as get_suite
@@ -43,7 +44,7 @@ def collect_demos(
     (LIBERO) starts demo k from its placement draw k, never from a shipped state (those are the
     evaluations'). Returns a summary dict.
     """
-    kwargs = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in (env_kwargs or {}).items()))
+    kwargs = frozen_env_kwargs(env_kwargs)
     placement = False
     if env_id is None:
         s = get_suite(suite)

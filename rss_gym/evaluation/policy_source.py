@@ -25,6 +25,7 @@ import stable_baselines3
 import torch
 from torch.distributions import Categorical, Distribution, Independent, TransformedDistribution
 
+from rss_gym.env_kwargs import frozen_env_kwargs
 from rss_gym.evaluation.module_attr import import_attr
 from rss_gym.evaluation.rollouts import ActFn
 from rss_gym.policies import load_policy
@@ -144,8 +145,7 @@ class Actor:
         size = getattr(self.policy, "image_size", None) or getattr(config, "image_size", None)
         size = size if isinstance(size, int) else tuple(size) if size else 128
         kwargs = getattr(self.policy, "env_kwargs", None) or getattr(config, "env_kwargs", None) or {}
-        frozen = tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in dict(kwargs).items()))
-        return mode or "state", size, "wrist_image" in keys, frozen
+        return mode or "state", size, "wrist_image" in keys, frozen_env_kwargs(kwargs)
 
     def act_fn(self, gamma: float = 1.0, flow_steps: int | None = None, guard: float | None = None) -> ActFn:
         """Batched observations -> the (N, action_dim) actions to execute now (steered at ``gamma``,
