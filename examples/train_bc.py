@@ -4,6 +4,7 @@ without ResidualSteering. A single readable file, CleanRL-style: the arguments a
     python examples/train_bc.py --suite all                         # the quick preset's base policy
     python examples/train_bc.py --suite goal --head flow --mcsi-k 4 --batch-size 256
     python examples/train_bc.py --suite goal --obs-mode pixels --image-size 64   # through the CNN
+    python examples/train_bc.py --suite goal --vla true --image-size 64   # what a VLA sees, no object coordinates
     python examples/train_bc.py --suite all --dagger-rounds 2 --dagger-episodes 10  # then DAgger
 
 ``--suite`` is a suite, a comma-separated list or ``all``: one policy is trained on the
@@ -32,7 +33,6 @@ from rss_gym.envs.tabletop.env import state_slots  # noqa: E402
 from rss_gym.evaluation import evaluate  # noqa: E402
 from rss_gym.policies import PolicyConfig, TrainConfig, build_policy, save_policy, train_bc  # noqa: E402
 from rss_gym.policies.dagger import DaggerConfig, dagger  # noqa: E402
-from rss_gym.wrappers import ResidualSteering  # noqa: E402
 
 OBS_MODES = ("state", "pixels", "state+pixels")
 
@@ -52,6 +52,9 @@ class Args:
     noise: float = 0.1  # the expert's action noise while collecting
     obs_mode: str = "state"  # state | pixels | state+pixels (the policy reads what the demos hold)
     image_size: int = 64  # pixels: square camera images of this size
+    # a VLA's observation: the agentview and wrist cameras and the robot's own state (no object or
+    # zone coordinates: object_states=False), i.e. --obs-mode state+pixels with both cameras
+    vla: bool = False
     steps: int = 7000  # the quick preset's recipe: 7,000 steps of 1,024 at lr 3e-3
     batch_size: int = 1024
     lr: float = 3e-3
@@ -102,20 +105,15 @@ def out_dir(args: Args, suites: list[str]) -> Path:
     return Path(args.out or f"runs/bc/{name}_{args.head}" + (f"_mcsi{args.mcsi_k}" if args.mcsi_k else ""))
 
 
-def success(args: Args, policy, model, suites: list[str]) -> dict[str, float]:
-    """Success of ``policy`` run through ``model`` (itself, or a steering wrapper) per suite."""
+def success(args: Args, policy, suites: list[str], gamma: float = 1.0) -> dict[str, float]:
+    """Success of ``policy`` steered at ``gamma`` (1: not steered) per suite, on the observation it
+    declares (its cameras, its image size, the env kwargs of its state)."""
     rates = {}
     for suite in suites:
         episodes = evaluate(
-            lambda batch: policy.act(batch, model=model),
-            suite,
-            episodes_per_task=args.eval_episodes,
-            perturbation=args.perturbation,
-            seed=args.seed,
-            obs_mode=args.obs_mode,
-            image_size=args.image_size,
-            num_envs=10,
-        )
+            policy, suite, episodes_per_task=args.eval_episodes, perturbation=args.perturbation, seed=args.seed,
+            num_envs=10, gamma=gamma, device=args.device,
+        )  # fmt: skip
         rates[suite] = float(np.mean([e.success for e in episodes]))
     return rates
 
@@ -130,7 +128,14 @@ def main(args: Args) -> dict:
     torch.set_num_threads(args.threads or max(1, os.cpu_count() or 1))
     if args.obs_mode not in OBS_MODES:
         raise SystemExit(f"unknown --obs-mode {args.obs_mode!r}; valid: {list(OBS_MODES)}")
+    if args.vla:
+        if args.obs_mode not in ("state", "state+pixels"):
+            raise SystemExit(f"--vla true reads state+pixels; drop --obs-mode {args.obs_mode!r}")
+        args.obs_mode = "state+pixels"
+        if args.dagger_rounds:
+            raise SystemExit("--vla true with --dagger-rounds: DAgger's rollouts make envs with one camera and the full state")
     pixels = "pixels" in args.obs_mode
+    made = {"object_states": False} if args.vla else {}  # the env's kwargs for the state the policy reads
     if args.demos and len(suites) > 1:
         raise SystemExit("--demos names one file: give it with a single --suite")
     paths = []
@@ -140,13 +145,13 @@ def main(args: Args) -> dict:
             if not demos.exists():
                 collect_demos(
                     suite, demos, args.episodes_per_task, noise=args.noise, seed=args.seed, obs_mode=args.obs_mode,
-                    image_size=args.image_size,
+                    image_size=args.image_size, wrist_camera=args.vla, env_kwargs=made,
                 )  # fmt: skip
         else:  # the cache the benchmark uses too: reused only if collected with these arguments
             try:
                 demos = cached_demos(
                     suite, "runs/demos", args.episodes_per_task, noise=args.noise, seed=args.seed,
-                    obs_mode=args.obs_mode, image_size=args.image_size,
+                    obs_mode=args.obs_mode, image_size=args.image_size, wrist_camera=args.vla, env_kwargs=made,
                 )  # fmt: skip
             except ValueError as e:
                 raise SystemExit(str(e)) from None
@@ -168,10 +173,12 @@ def main(args: Args) -> dict:
         head=args.head,
         state_dim=state_dim,
         image_size=(args.image_size, args.image_size) if pixels else None,
+        cameras=["image", "wrist_image"] if args.vla else None,
+        env_kwargs=made,
         horizon=horizon,
         text_encoder=args.text_encoder,
         null_instruction=args.null_instruction,
-        slots=state_slots() if args.pointer and state_dim is not None else None,
+        slots=state_slots() if args.pointer and state_dim is not None and not args.vla else None,
     )
     policy = build_policy(config)
     cfg = TrainConfig(
@@ -193,7 +200,7 @@ def main(args: Args) -> dict:
     dagger_history, before_dagger = [], {}
     if args.dagger_rounds:
         # the BC policy on the evaluation's own episodes: what DAgger's rounds are measured against
-        before_dagger = {f"{s}/base": rate for s, rate in success(args, policy, policy, suites).items()}
+        before_dagger = {f"{s}/base": rate for s, rate in success(args, policy, suites).items()}
         dcfg = DaggerConfig(
             rounds=args.dagger_rounds,
             episodes_per_task=args.dagger_episodes,
@@ -212,11 +219,8 @@ def main(args: Args) -> dict:
     save_policy(policy, out, meta)
     results = {
         f"{suite}/{name}": rate
-        for name, model in (
-            ("base", policy),
-            (f"steered_gamma{args.gamma}", ResidualSteering(policy, gamma=args.gamma)),
-        )
-        for suite, rate in success(args, policy, model, suites).items()
+        for name, gamma in (("base", 1.0), (f"steered_gamma{args.gamma}", args.gamma))
+        for suite, rate in success(args, policy, suites, gamma).items()
     }
     summary = {
         "args": asdict(args),

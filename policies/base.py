@@ -10,12 +10,13 @@ import numpy as np
 import torch
 from torch import nn
 
-from rss_gym.policies.obs_encoders import ImageEncoder, SlotPointer, StateEncoder
+from rss_gym.policies.obs_encoders import CameraEncoder, SlotPointer, StateEncoder
 from rss_gym.text_encoders import NULL_INSTRUCTION, NULL_TOKEN, HashingTextEncoder, MiniLMEncoder
 
 HEADS = ("gaussian", "flow", "tokens")
 TEXT_ENCODERS = ("hashing", "minilm")
 NULLS = ("token", "empty")  # the null instruction: a dedicated learned token, or the empty string
+CAMERAS = ("image", "wrist_image")  # the observation keys of the envs' cameras: agentview, eye-in-hand
 
 
 @dataclass
@@ -25,6 +26,9 @@ class PolicyConfig:
     head: str = "gaussian"
     state_dim: int | None = None
     image_size: tuple[int, int] | None = None
+    # the cameras read, by observation key (see CAMERAS): by default the agentview ("image") when
+    # image_size is given; a VLA's two: ["image", "wrist_image"]
+    cameras: list[str] | None = None
     action_dim: int = 4
     text_encoder: str = "hashing"
     text_dim: int = 128
@@ -53,6 +57,15 @@ class PolicyConfig:
             raise ValueError("a policy needs a state_dim, an image_size or both")
         if self.image_size is not None:
             self.image_size = tuple(self.image_size)
+            self.cameras = list(self.cameras or ["image"])
+        elif self.cameras:
+            raise ValueError(f"cameras {self.cameras} need an image_size")
+        if self.cameras is not None:
+            unknown = [c for c in self.cameras if c not in CAMERAS]
+            if unknown or "image" not in self.cameras or len(set(self.cameras)) != len(self.cameras):
+                raise ValueError(
+                    f"cameras {self.cameras!r}: valid are {list(CAMERAS)}, each once, the agentview ('image') among them"
+                )
         if self.head == "tokens" and self.horizon != 1:
             raise ValueError(f"the tokens head predicts one action: horizon must be 1, got {self.horizon}")
         if not 1 <= self.execute <= self.horizon:
@@ -75,14 +88,15 @@ def mlp(inp: int, hidden: int, out: int, layers: int) -> nn.Sequential:
 class LanguagePolicy(nn.Module):
     """Base of the BC policies: ``features(obs)`` fuses the observation and the instruction.
 
-    ``obs`` is a dict with ``"state"`` and/or ``"image"`` tensors of batch B and ``"instruction"``,
+    ``obs`` is a dict with ``"state"`` and/or the cameras' (``"image"``, ``"wrist_image"``) tensors
+    of batch B and ``"instruction"``,
     a list of B strings. :attr:`null_instruction` is the policy's null (what condition dropout
     trains and ``ResidualSteering`` feeds its null branch): with ``null_instruction="token"`` a
     dedicated learned embedding that no text reaches, so that the blank instruction ``""`` is a
     text like any other; with ``"empty"`` the empty string itself.
 
     The instruction's embedding conditions the observation features by FiLM (a per-feature scale
-    and shift, as in RT-1 and BC-Z) and is also concatenated to them. With ``config.slots`` (the
+    and shift, as in RT-1 and BC-Z), inside each camera's CNN too, and is also concatenated to them. With ``config.slots`` (the
     state's objects and zones), a :class:`SlotPointer` lets the instruction pick entities out of
     the state and hands their entries to the head. A frozen text encoder's
     embeddings are centred and scaled with statistics of the training instructions (see
@@ -94,10 +108,11 @@ class LanguagePolicy(nn.Module):
         self.config = config
         c = config
         self.state_encoder = StateEncoder(c.state_dim, c.hidden) if c.state_dim else None
-        self.image_encoder = ImageEncoder(c.hidden) if c.image_size else None
+        # one encoder per camera, each modulated by the instruction's embedding
+        self.camera_encoders = nn.ModuleDict({key: CameraEncoder(c.hidden, c.hidden) for key in c.cameras or ()})
         self.text = HashingTextEncoder(c.text_dim) if c.text_encoder == "hashing" else MiniLMEncoder()
         text_out = self.text.dim
-        n_obs = (c.state_dim is not None) + (c.image_size is not None)
+        n_obs = (c.state_dim is not None) + len(self.camera_encoders)
         self.pointer = None
         if c.slots and c.state_dim:
             self.pointer = SlotPointer(c.slots, c.hidden * (n_obs + 1), c.pointer_heads)
@@ -112,7 +127,7 @@ class LanguagePolicy(nn.Module):
 
     @property
     def obs_keys(self) -> tuple[str, ...]:
-        return tuple(k for k, m in (("state", self.state_encoder), ("image", self.image_encoder)) if m is not None)
+        return ("state",) * (self.state_encoder is not None) + tuple(self.camera_encoders)
 
     @property
     def null_instruction(self) -> str:
@@ -157,12 +172,13 @@ class LanguagePolicy(nn.Module):
         return emb[index]
 
     def features(self, obs: Mapping[str, Any]) -> torch.Tensor:
+        emb, index = self._unique_text(list(obs["instruction"]))
         parts = []
         if self.state_encoder is not None:
             parts.append(self.state_encoder(obs["state"]))
-        if self.image_encoder is not None:
-            parts.append(self.image_encoder(obs["image"]))
-        emb, index = self._unique_text(list(obs["instruction"]))
+        if self.camera_encoders:
+            condition = emb[index]
+            parts += [encoder(obs[key], condition) for key, encoder in self.camera_encoders.items()]
         # FiLM per distinct instruction, then one gather spreads both over the batch
         film, text = torch.cat([self.film(emb), emb], dim=-1)[index].split([self.film.out_features, emb.shape[1]], -1)
         scale, shift = film.chunk(2, dim=-1)

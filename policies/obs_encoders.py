@@ -1,4 +1,4 @@
-"""Observation encoders: normalized state vectors through an MLP, images through a small CNN."""
+"""Observation encoders: normalized state vectors through an MLP, camera images through a small\ninstruction-modulated CNN with spatial-softmax keypoints."""
 
 from __future__ import annotations
 
@@ -68,23 +68,69 @@ class SlotPointer(nn.Module):
         return (weights @ entries).flatten(1)
 
 
-class ImageEncoder(nn.Module):
-    """A small CNN over uint8 HxWx3 images (as the envs give them), pooled to a vector."""
+class SpatialSoftmax(nn.Module):
+    """Per feature map, the expected image coordinates of its softmax (robomimic's keypoints):
+    (B, C, H, W) -> (B, 2 * keypoints), x and y in [-1, 1]."""
 
-    def __init__(self, out_dim: int):
+    def __init__(self, channels: int, keypoints: int):
         super().__init__()
-        self.net = nn.Sequential(
-            nn.Conv2d(3, 32, 5, stride=2, padding=2),
-            nn.SiLU(),
-            nn.Conv2d(32, 64, 3, stride=2, padding=1),
-            nn.SiLU(),
-            nn.Conv2d(64, 64, 3, stride=2, padding=1),
-            nn.SiLU(),
-            nn.AdaptiveAvgPool2d(4),
-            nn.Flatten(),
-            nn.Linear(64 * 16, out_dim),
-        )
+        self.keypoints = nn.Conv2d(channels, keypoints, 1)
+        self.temperature = nn.Parameter(torch.ones(()))
 
-    def forward(self, image: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        maps = self.keypoints(x)
+        b, k, h, w = maps.shape
+        weights = (maps.flatten(2) / self.temperature).softmax(-1).view(b, k, h, w)
+        ys = torch.linspace(-1.0, 1.0, h, device=x.device, dtype=weights.dtype)
+        xs = torch.linspace(-1.0, 1.0, w, device=x.device, dtype=weights.dtype)
+        return torch.cat([(weights.sum(2) * xs).sum(-1), (weights.sum(3) * ys).sum(-1)], dim=-1)
+
+
+def random_shift(images: torch.Tensor, pad: int, generator: torch.Generator | None = None) -> torch.Tensor:
+    """DrQ's augmentation: each image of (B, C, H, W) padded by ``pad`` (edge pixels repeated) and
+    cropped back to H x W at a random offset, drawn per image from ``generator`` (torch's default
+    one if None)."""
+    b, _, h, w = images.shape
+    padded = nn.functional.pad(images, (pad, pad, pad, pad), mode="replicate")
+    offsets = torch.randint(0, 2 * pad + 1, (b, 2), generator=generator, device="cpu").to(images.device)
+    rows = (offsets[:, :1] + torch.arange(h, device=images.device))[:, None, :, None]  # (B, 1, H, 1)
+    cols = (offsets[:, 1:] + torch.arange(w, device=images.device))[:, None, None, :]  # (B, 1, 1, W)
+    batch = torch.arange(b, device=images.device)[:, None, None, None]
+    channel = torch.arange(images.shape[1], device=images.device)[None, :, None, None]
+    return padded[batch, channel, rows, cols]
+
+
+class CameraEncoder(nn.Module):
+    """One camera's uint8 HxWx3 images as a vector, the field's recipe for policies trained from
+    scratch: a small CNN whose blocks the instruction modulates (FiLM: a per-channel scale and
+    shift, as RT-1's and BC-Z's image encoders), then robomimic's spatial softmax, whose
+    keypoints say where in the image each learned feature is, then a linear layer. In training
+    mode each image is randomly shifted by up to ``shift`` pixels first (DrQ, robomimic's crop
+    randomizer's cheaper cousin)."""
+
+    CHANNELS = (32, 64, 64)
+
+    def __init__(self, out_dim: int, condition_dim: int, keypoints: int = 32, shift: int = 4):
+        super().__init__()
+        c1, c2, c3 = self.CHANNELS
+        self.convs = nn.ModuleList(
+            [nn.Conv2d(3, c1, 5, stride=2, padding=2), nn.Conv2d(c1, c2, 3, stride=2, padding=1), nn.Conv2d(c2, c3, 3, padding=1)]
+        )
+        self.norms = nn.ModuleList([nn.GroupNorm(8, c) for c in self.CHANNELS])
+        self.film = nn.Linear(condition_dim, 2 * sum(self.CHANNELS))
+        nn.init.zeros_(self.film.weight)  # starts unconditioned
+        nn.init.zeros_(self.film.bias)
+        self.pool = SpatialSoftmax(c3, keypoints)
+        self.out = nn.Linear(2 * keypoints, out_dim)
+        self.shift = shift
+
+    def forward(self, image: torch.Tensor, condition: torch.Tensor) -> torch.Tensor:
+        """``image`` (B, H, W, 3) uint8, ``condition`` (B, condition_dim) -> (B, out_dim)."""
         x = image.permute(0, 3, 1, 2).float() / 255.0
-        return self.net(x)
+        if self.training and self.shift:
+            x = random_shift(x, self.shift)
+        films = self.film(condition).split([2 * c for c in self.CHANNELS], dim=-1)
+        for conv, norm, film in zip(self.convs, self.norms, films, strict=True):
+            scale, shift = film[:, :, None, None].chunk(2, dim=1)
+            x = nn.functional.silu(norm(conv(x)) * (1 + scale) + shift)
+        return self.out(self.pool(x))

@@ -179,7 +179,7 @@ def test_image_observations_through_the_cnn(head):
     loss = policy.loss(obs, actions)
     assert loss.shape == (3,) and torch.isfinite(loss).all()
     loss.mean().backward()
-    assert policy.image_encoder.net[0].weight.grad is not None
+    assert policy.camera_encoders["image"].convs[0].weight.grad is not None
     assert policy.to_action(policy(obs)).shape == (3, 4)
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import torch
 import yaml
 
-from rss_gym.benchmark.bench_suites import bench_suite, is_libero
+from rss_gym.benchmark.bench_suites import bench_suite, expert_revision, is_libero
 from rss_gym.benchmark.config import BenchmarkConfig
 from rss_gym.benchmark.cost import estimate_run
 from rss_gym.benchmark.plan import (
@@ -39,7 +39,6 @@ from rss_gym.benchmark.run_files import atomic_json, atomic_text, versions
 from rss_gym.benchmark.videos import side_by_side
 from rss_gym.demos import cached_demos
 from rss_gym.demos.dataset import DemoDataset
-from rss_gym.envs.scripted_expert import EXPERT_REVISION
 from rss_gym.evaluation.execution import execute, exit_with_parent
 from rss_gym.evaluation.labels import PERTURBATION_LABELS, perturbation_spec
 from rss_gym.evaluation.policy_source import load_actor
@@ -55,6 +54,7 @@ def prepare_run(run_dir: Path, config: BenchmarkConfig, resume: bool) -> dict:
     """Create ``run_dir`` with its config and metadata, or check that a resumed run has the same config."""
     saved = run_dir / "config.yaml"
     as_dict = config.to_dict()
+    revision = expert_revision(config.suites)
     if saved.exists():
         if not resume:
             raise FileExistsError(
@@ -66,10 +66,10 @@ def prepare_run(run_dir: Path, config: BenchmarkConfig, resume: bool) -> dict:
             raise ValueError(f"{run_dir} was started with another config (differs in {diff}); resume it with that one")
         meta = json.loads((run_dir / "run.json").read_text())
         started_with = meta.get("expert_revision", 1)  # runs from before the revision was recorded: 1
-        if started_with != EXPERT_REVISION:
+        if started_with != revision:
             raise ValueError(
                 f"{run_dir} was started with the scripted experts' revision {started_with}, and this rss-gym's are "
-                f"revision {EXPERT_REVISION}: its demonstrations and policies come from other experts; "
+                f"revision {revision}: its demonstrations and policies come from other experts; "
                 "choose another --name to run it again"
             )
         return meta
@@ -89,7 +89,7 @@ def prepare_run(run_dir: Path, config: BenchmarkConfig, resume: bool) -> dict:
         "perturbations": dict(PERTURBATION_LABELS),
         "config": as_dict,
         "versions": versions(),
-        "expert_revision": EXPERT_REVISION,
+        "expert_revision": revision,
         "command": sys.argv,
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }

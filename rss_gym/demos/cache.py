@@ -20,17 +20,20 @@ from rss_gym.demos.collect import collect_demos
 from rss_gym.demos.hdf5 import env_args, recorded_state_layout
 from rss_gym.envs.scripted_expert import EXPERT_REVISION
 from rss_gym.envs.tabletop.env import state_layout
+from rss_gym.tasks import suite as get_suite
 
 
 def cache_path(
     folder: str | Path, suite: str, episodes_per_task: int, noise: float, seed: int, obs_mode: str = "state",
-    image_size: int = 128, env_kwargs: Mapping[str, Any] | None = None,
+    image_size: int = 128, env_kwargs: Mapping[str, Any] | None = None, wrist_camera: bool = False,
+    expert_revision: int = EXPERT_REVISION,
 ) -> Path:  # fmt: skip
     """The cache's file for these collection arguments (the experts' revision in its name too; an
     env's ``env_kwargs`` by a digest of them)."""
     pixels = f"_{obs_mode.replace('+', '_')}{image_size}" if "pixels" in obs_mode else ""
+    pixels += "_wrist" if pixels and wrist_camera else ""
     made = f"_env{zlib.crc32(json.dumps(env_kwargs, sort_keys=True).encode()):08x}" if env_kwargs else ""
-    name = f"{suite}_{episodes_per_task}demos{pixels}{made}_noise{noise:g}_seed{seed}_expert{EXPERT_REVISION}.hdf5"
+    name = f"{suite}_{episodes_per_task}demos{pixels}{made}_noise{noise:g}_seed{seed}_expert{expert_revision}.hdf5"
     return Path(folder) / name
 
 
@@ -40,7 +43,7 @@ def check_cached(path: str | Path, layout: dict[str, slice] | None = None, **ask
     than ``layout`` (default: this rss-gym's Tabletop state). A file that does not record an
     argument (written before it was recorded) is known by its name for it."""
     recorded = env_args(path)
-    asked = {**asked, "expert_revision": EXPERT_REVISION}
+    asked = {"expert_revision": EXPERT_REVISION, **asked}
     if "pixels" not in asked.get("obs_mode", "state"):
         asked.pop("image_size", None)  # state observations do not depend on it
     differs = {k: (recorded[k], v) for k, v in asked.items() if k in recorded and recorded[k] != v}
@@ -69,21 +72,37 @@ def cached_demos(
     progress: bool = True,
     env_id: str | None = None,
     env_kwargs: Mapping[str, Any] | None = None,
+    wrist_camera: bool = False,
 ) -> Path:
     """The suite's demonstrations from the cache in ``folder``: collected there first if missing.
     ``env_id`` (with ``env_kwargs``) names another env of rss-gym's (a LIBERO suite's), whose
-    demonstrations are collected as :func:`collect_demos` collects them; ``suite`` is then its name."""
-    path = cache_path(folder, suite, episodes_per_task, noise, seed, obs_mode, image_size, env_kwargs)
+    demonstrations are collected as :func:`collect_demos` collects them; ``suite`` is then its name.
+    A Tabletop suite's env is made with ``env_kwargs`` too (``{"object_states": False}``: the
+    robot's own state, as a VLA reads it beside its cameras)."""
+    wrist_camera = bool(wrist_camera and "pixels" in obs_mode)
+    revision = EXPERT_REVISION
     if env_id is None:
         asked = dict(suite=suite, noise=noise, seed=seed, episodes_per_task=episodes_per_task, obs_mode=obs_mode,
                      image_size=image_size)  # fmt: skip
+        if "pixels" in obs_mode:
+            asked["wrist_camera"] = wrist_camera
         layout = None
+        if env_kwargs:
+            asked["env_kwargs"] = dict(env_kwargs)
+            env = gym.make(get_suite(suite).env_id, **dict(env_kwargs))
+            layout = env.unwrapped.state_layout
+            env.close()
     else:
         asked = dict(env_id=env_id, noise=noise, seed=seed, episodes_per_task=episodes_per_task,
                      env_kwargs=dict(env_kwargs or {}))  # fmt: skip
         env = gym.make(env_id, **dict(env_kwargs or {}))
         layout = getattr(env.unwrapped, "state_layout", None)
+        revision = getattr(env.unwrapped, "expert_revision", EXPERT_REVISION)  # LIBERO's expert has its own
+        asked["expert_revision"] = revision
         env.close()
+    path = cache_path(
+        folder, suite, episodes_per_task, noise, seed, obs_mode, image_size, env_kwargs, wrist_camera, revision
+    )
     if path.exists():
         check_cached(path, layout, **asked)
         return path
@@ -91,5 +110,6 @@ def cached_demos(
     collect_demos(
         None if env_id else suite, path, episodes_per_task, noise=noise, seed=seed, obs_mode=obs_mode,
         image_size=image_size, workers=workers, progress=progress, env_id=env_id, env_kwargs=env_kwargs,
+        wrist_camera=wrist_camera,
     )  # fmt: skip
     return path

@@ -45,7 +45,7 @@ def collect_demos(
     evaluations'). Returns a summary dict.
     """
     kwargs = frozen_env_kwargs(env_kwargs)
-    placement = False
+    placement, revision = False, EXPERT_REVISION
     if env_id is None:
         s = get_suite(suite)
         name, n_tasks, offset = s.name, len(s.tasks), DEMO_INIT_OFFSET
@@ -54,6 +54,7 @@ def collect_demos(
         probe = gym.make(env_id, **dict(kwargs))
         placement = callable(getattr(probe.unwrapped, "init_state_count", None))
         layout = getattr(probe.unwrapped, "state_layout", None)
+        revision = getattr(probe.unwrapped, "expert_revision", EXPERT_REVISION)
         probe.close()
     task_ids = list(range(n_tasks)) if tasks is None else list(tasks)
     base = DemoJob(
@@ -90,7 +91,7 @@ def collect_demos(
         "noise": noise,
         "seed": seed,
         "episodes_per_task": episodes_per_task,
-        "expert_revision": EXPERT_REVISION,  # rss-gym's scripted experts (Meta-World's are its own)
+        "expert_revision": revision,  # rss-gym's scripted experts' (LIBERO's has its own; Meta-World's are its own)
     }
     if env_id is not None:
         env_args["env_kwargs"] = {k: list(v) if isinstance(v, tuple) else v for k, v in kwargs}
@@ -103,6 +104,13 @@ def collect_demos(
         if "pixels" in obs_mode:
             env_args["camera"] = "agentview"
             env_args["wrist_camera"] = wrist_camera
-        layout = state_layout() if "state" in obs_mode else None
+        if kwargs:  # e.g. object_states=False: the robot's own state, a VLA's observation
+            env_args["env_kwargs"] = dict(kwargs)
+            probe = gym.make(s.env_id, **dict(kwargs))
+            layout = probe.unwrapped.state_layout
+            probe.close()
+        else:
+            layout = state_layout()
+        layout = layout if "state" in obs_mode else None
     n = write_demos(out, runs, env_args, layout)
     return {"path": str(out), "demos": n, "failed_attempts": failures, "steps": sum(r.length for r in runs)}

@@ -98,6 +98,7 @@ def _env(job: DemoJob):
                 wrist_camera=job.wrist_camera,
                 render_mode="rgb_array" if job.frames else None,
                 render_size=(job.frame_size, job.frame_size),
+                **dict(job.env_kwargs),
             )
     return _ENVS[key]
 

@@ -13,7 +13,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from rss_gym.envs.libero.expert import LiberoExpert
+from rss_gym.envs.libero.expert import LIBERO_EXPERT_REVISION, LiberoExpert
 from rss_gym.envs.libero.object_state import ObjectLayout, object_layout, object_state_suites, read_object_state
 from rss_gym.envs.libero.offline_import import import_libero
 from rss_gym.envs.libero.suites import LiberoTask, check_suite, init_states, suite_tasks
@@ -79,6 +79,7 @@ class LiberoEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 20}
+    expert_revision = LIBERO_EXPERT_REVISION  # what demonstration caches and benchmark runs check
 
     def __init__(
         self,

@@ -53,6 +53,10 @@ FUNNEL = 0.25  # how much farther off (m per m of height above the target) the h
 # closing along the world's x axis (its x axis). Yaw theta turns it about the world's z.
 DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 ROBOT_PREFIXES = ("robot0_", "gripper0_", "mount0_")
+# Bumped whenever this expert's actions change (2: a rim grasp's hand clears what stands above the
+# rim, a drawer's walls and the cabinet over it), so that cached LIBERO demonstrations and
+# benchmark runs of an older expert are not reused.
+LIBERO_EXPERT_REVISION = 2
 # Which of the unmet goals comes first: things go in before what holds them is closed.
 GOAL_ORDER = {"in": 0, "on": 0, "close": 2}
 
@@ -316,6 +320,8 @@ RIM_ANGLES = np.linspace(-np.pi, np.pi, 16, endpoint=False)
 HANDLE_OUT = 0.02  # how much farther out (m) than most of an object's geoms a handle's geoms stand
 RIM_DEPTH = 0.03  # the least height (m) of an object grasped by its rim
 RIM_ROOM = 0.03  # room (m) around the outer finger that is enough: a rim grasp needs no more
+RIM_HOLD = 0.01  # how much (m) of a rim's height the pads hold at least
+HAND_HEIGHT = 0.06  # the Panda hand's height (m) above its palm that must clear what is above a rim
 # points of the palm's footprint about the grip (m, along and across the closing axis): the Panda
 # hand is 20 cm wide along it
 PALM_SPAN = np.array([(a, c) for a in np.linspace(-0.1, 0.1, 9) for c in (-0.03, 0.03)])
@@ -386,27 +392,47 @@ def _rim_grasp(scene: Scene, name: str, pts: np.ndarray, bottom: float, top: flo
     others = others[near]
     u = np.stack([np.cos(RIM_ANGLES), np.sin(RIM_ANGLES)], axis=1)  # (angles, 2)
     grips = centre + u * (radius - 0.008)
-    # the outer finger going down beside the rim, and the palm above it, wide along the closing axis
-    finger = np.concatenate(
-        [np.repeat(centre + u * (radius + 0.02), 3, axis=0), np.tile([[-0.012], [0.0], [PALM]], (len(u), 1)) + z],
-        axis=1,
-    )
     across = np.stack([-u[:, 1], u[:, 0]], axis=1)
     palm_xy = grips[:, None] + PALM_SPAN[None, :, :1] * u[:, None] + PALM_SPAN[None, :, 1:] * across[:, None]
-    palm = np.concatenate([palm_xy.reshape(-1, 2), np.full((palm_xy.shape[0] * palm_xy.shape[1], 1), z + PALM)], axis=1)
+    if len(others):
+        # The palm, wide along the closing axis, stays above what stands about the rim's height
+        # under it (a drawer's walls): the grip rises by as much, as far as the pads still hold
+        # RIM_HOLD of the rim.
+        low, high = others.min(1), others.max(1)
+        under = _distance_to_boxes(palm_xy.reshape(-1, 2), low, high).reshape(len(u), -1, len(low)).min(1) < 0.005
+        level = (high[:, 2] > z + PALM - 0.02) & (high[:, 2] < top + 0.02)
+        tops = np.where(under & level[None], high[None, :, 2], -np.inf).max(1)
+        zs = np.maximum(z, tops - PALM + 0.003)
+    else:
+        zs = np.full(len(u), z)
+    reachable = zs - PAD_BOTTOM <= top - RIM_HOLD
+    # the outer finger going down beside the rim, and the hand above the palm (it is as tall as
+    # HAND_HEIGHT): each angle at its own grip height
+    finger = np.concatenate(
+        [np.repeat(centre + u * (radius + 0.02), 3, axis=0), (np.array([-0.012, 0.0, PALM])[None] + zs[:, None]).reshape(-1, 1)],
+        axis=1,
+    )
+    hand = np.concatenate(
+        [
+            np.repeat(palm_xy, 2, axis=1).reshape(-1, 2),
+            (zs[:, None, None] + PALM + np.array([0.005, HAND_HEIGHT])[None, None]).repeat(palm_xy.shape[1], 1).reshape(-1, 1),
+        ],
+        axis=1,
+    )
     if len(others):
         room = _distance_to_corners(finger, others).min(1).reshape(len(u), 3).min(1)
-        blocked = _distance_to_corners(palm, others).min(1).reshape(len(u), -1).min(1) < 0.005
+        blocked = _distance_to_corners(hand, others).min(1).reshape(len(u), -1).min(1) < 0.005
     else:
         room, blocked = np.ones(len(u)), np.zeros(len(u), bool)
-    # room enough for the finger and the palm, then the side the arm reaches best (neither folded
+    # room enough for the finger and the hand, then the side the arm reaches best (neither folded
     # up near its base nor stretched out); of the scene alone, so that the choice holds still
     # while the hand comes
     reach = np.abs(np.linalg.norm(centre + u * radius - scene.robot_base()[:2], axis=1) - REACH)
-    value = np.minimum(room, RIM_ROOM) - REACH_COST * reach - blocked
-    best = float(RIM_ANGLES[int(np.argmax(value))])
+    value = np.minimum(room, RIM_ROOM) - REACH_COST * reach - blocked - ~reachable
+    k = int(np.argmax(value))
+    best = float(RIM_ANGLES[k])
     u = np.array([np.cos(best), np.sin(best)])
-    return Grasp(np.array([*(centre + u * (radius - 0.008)), z]), float(best), 0.015)
+    return Grasp(np.array([*(centre + u * (radius - 0.008)), zs[k]]), best, 0.015)
 
 
 class LiberoExpert(ScriptedExpert):

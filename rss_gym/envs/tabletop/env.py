@@ -6,7 +6,6 @@ import zlib
 from functools import cache
 from typing import Any
 
-import cv2
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -54,6 +53,17 @@ def state_layout() -> dict[str, slice]:
     sizes.update({f"{z}_pos": 3 for z in STATE_ZONES})
     # Where each object and zone is relative to the gripper: what a policy has to aim by.
     sizes.update({f"{n}_rel": 3 for n in [*STATE_OBJECTS, *STATE_ZONES]})
+    return _slices(sizes)
+
+
+#: The robot's own state (``object_states=False``): what a VLA reads besides its cameras. The grip
+#: site's position, the hand's quaternion (w x y z) and velocity, the fingers' opening and how
+#: fast it changes; no object or zone.
+PROPRIO_LAYOUT = {"grip_pos": slice(0, 3), "grip_quat": slice(3, 7), "grip_vel": slice(7, 10),
+                  "finger_width": slice(10, 11), "finger_vel": slice(11, 12)}  # fmt: skip
+
+
+def _slices(sizes: dict[str, int]) -> dict[str, slice]:
     out, i = {}, 0
     for key, size in sizes.items():
         out[key] = slice(i, i + size)
@@ -83,7 +93,12 @@ class TabletopEnv(gym.Env):
     Observations are a dict: ``"instruction"`` (the task's canonical instruction), ``"state"``
     (float32, see :attr:`state_layout`) and, with ``obs_mode="pixels"`` or ``"state+pixels"``,
     ``"image"`` (uint8, HxWx3, from ``camera``) and with ``wrist_camera=True`` also
-    ``"wrist_image"``, from the eye-in-hand camera (LIBERO-style policies read both). Actions are ``[dx, dy, dz, gripper]`` in [-1, 1]: end-effector
+    ``"wrist_image"``, from the eye-in-hand camera (LIBERO-style policies read both), each rendered
+    at ``image_size`` (only the cameras the observation holds are rendered). With
+    ``object_states=False`` the state is the robot's own (:data:`PROPRIO_LAYOUT`): with
+    ``obs_mode="state+pixels"`` and ``wrist_camera=True`` the observation is what a LIBERO VLA
+    receives (two cameras, proprioception, the instruction) and holds no object or zone
+    coordinates. Actions are ``[dx, dy, dz, gripper]`` in [-1, 1]: end-effector
     motion of up to 5 cm per step and the gripper opening (+1 opens, -1 closes).
 
     ``task`` fixes the task (index, id or instruction); by default each reset samples one from
@@ -112,6 +127,7 @@ class TabletopEnv(gym.Env):
         render_mode: str | None = None,
         render_size: tuple[int, int] = (256, 256),
         wrist_camera: bool = False,
+        object_states: bool = True,
     ):
         self.suite = get_suite(suite)
         if obs_mode not in OBS_MODES:
@@ -126,6 +142,9 @@ class TabletopEnv(gym.Env):
             raise ValueError(f"unknown camera {camera!r}; valid cameras: {list(CAMERAS)}")
         self.obs_mode, self.reward_type, self.render_mode, self.camera = obs_mode, reward_type, render_mode, camera
         self.wrist_camera = bool(wrist_camera)
+        if not isinstance(object_states, bool):
+            raise ValueError(f"object_states must be True or False, got {object_states!r}")
+        self.object_states = object_states
         self.image_size = (image_size, image_size) if isinstance(image_size, int) else tuple(image_size)
         self.render_size = tuple(render_size)
         self.fixed_task = find_task(self.suite.name, task) if task is not None else None
@@ -139,7 +158,7 @@ class TabletopEnv(gym.Env):
         self.model.geom_rgba[self.model.geom_bodyid == mocap_body, 3] = 0.0  # hide the mocap markers
         self._home = self._settle_robot()
 
-        self.state_layout = dict(state_layout())  # a copy: the cached one is shared
+        self.state_layout = dict(state_layout() if object_states else PROPRIO_LAYOUT)  # a copy: the cached one is shared
         n_state = max(s.stop for s in self.state_layout.values())
         obs_spaces: dict[str, spaces.Space] = {"instruction": instruction_space()}
         if "state" in obs_mode:
@@ -155,7 +174,8 @@ class TabletopEnv(gym.Env):
         self.layout: Layout | None = None
         self._buttons_on: dict[str, bool] = {}
         self._prev_grip = np.zeros(3)
-        self._image_renderer: mujoco.Renderer | None = None
+        self._image_renderer: mujoco.Renderer | None = None  # render()'s, at render_size
+        self._obs_renderer: mujoco.Renderer | None = None  # the observation's cameras', at image_size
         self._viewer = None
 
     # ---- scene access -------------------------------------------------------------------
@@ -283,12 +303,17 @@ class TabletopEnv(gym.Env):
 
     def state_slots(self) -> list[list[int]]:
         """The state's entities for an object-centric policy: see :func:`state_slots`."""
+        if not self.object_states:
+            raise ValueError("a robot-only state (object_states=False) has no entities to point at")
         return state_slots()
 
     def _state(self) -> np.ndarray:
         d = self.data
         grip = d.site_xpos[self._grip_site]
         vel = (grip - self._prev_grip) / (N_SUBSTEPS * self.model.opt.timestep)
+        if not self.object_states:
+            parts = [grip, d.xquat[self._gripper_body], vel, [self.finger_width(), d.qvel[self.fingers.dofs].sum()]]
+            return np.concatenate([np.asarray(p, dtype=np.float64).ravel() for p in parts]).astype(np.float32)
         rows, bodies = self._table_rows, self._table_bodies  # the objects on the table this episode
         pose = np.zeros((len(STATE_OBJECTS), 7))
         pose[rows, :3], pose[rows, 3:] = d.xpos[bodies], d.xquat[bodies]
@@ -310,15 +335,26 @@ class TabletopEnv(gym.Env):
         ]
         return np.concatenate([np.asarray(p, dtype=np.float64).ravel() for p in parts]).astype(np.float32)
 
+    def dataset_obs(self) -> dict[str, np.ndarray]:
+        """The robot's state under robomimic's (robosuite's) low-dimensional keys, which rss-gym's
+        demonstrations record beside the observation: ``robot0_eef_pos`` (3), ``robot0_eef_quat``
+        (x y z w, robosuite's order), ``robot0_gripper_qpos`` and ``robot0_gripper_qvel`` (the two
+        fingers)."""
+        d = self.data
+        w, x, y, z = d.xquat[self._gripper_body]
+        return {
+            "robot0_eef_pos": d.site_xpos[self._grip_site].copy(),
+            "robot0_eef_quat": np.array([x, y, z, w]),
+            "robot0_gripper_qpos": d.qpos[self.fingers.qpos].copy(),
+            "robot0_gripper_qvel": d.qvel[self.fingers.dofs].copy(),
+        }
+
     def _image(self, camera: str | None = None) -> np.ndarray:
-        if self._image_renderer is None:
-            h, w = self.render_size
-            self._image_renderer = open_renderer(self.model, h, w)
-        self._image_renderer.update_scene(self.data, camera=camera or self.camera)
-        frame = self._image_renderer.render()
-        if frame.shape[:2] != self.image_size:
-            frame = cv2.resize(frame, self.image_size[::-1], interpolation=cv2.INTER_AREA)
-        return frame
+        """A camera's image at ``image_size``, rendered at that size (MuJoCo multisamples it)."""
+        if self._obs_renderer is None:
+            self._obs_renderer = open_renderer(self.model, *self.image_size)
+        self._obs_renderer.update_scene(self.data, camera=camera or self.camera)
+        return self._obs_renderer.render()
 
     def _obs(self) -> dict[str, Any]:
         obs: dict[str, Any] = {"instruction": self.task.instruction}
@@ -524,9 +560,11 @@ class TabletopEnv(gym.Env):
         return None
 
     def close(self):
-        if self._image_renderer is not None:
-            self._image_renderer.close()
-            self._image_renderer = None
+        for name in ("_image_renderer", "_obs_renderer"):
+            renderer = getattr(self, name)
+            if renderer is not None:
+                renderer.close()
+                setattr(self, name, None)
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None
