@@ -108,7 +108,7 @@ class CameraEncoder(nn.Module):
     mode each image is randomly shifted by up to ``shift`` pixels first (DrQ, robomimic's crop
     randomizer's cheaper cousin)."""
 
-    CHANNELS = (32, 64, 64)
+    CHANNELS = (16, 32, 32)  # measured: 2.8x the training steps per second of (32, 64, 64) on 2 CPU cores
 
     def __init__(self, out_dim: int, condition_dim: int, keypoints: int = 32, shift: int = 4):
         super().__init__()

@@ -81,7 +81,7 @@ def eval_rate(size: int) -> float:
     policy = pixel_policy(size)
     start = time.perf_counter()
     rows = evaluate(policy, "goal", tasks=list(range(10)), episodes_per_task=1, num_envs=10)
-    return sum(r.length for r in rows) / (time.perf_counter() - start)
+    return sum(r.steps for r in rows) / (time.perf_counter() - start)
 
 
 def train_rate(size: int, steps: int = 5, batch: int = 256) -> float:

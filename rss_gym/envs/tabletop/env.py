@@ -6,6 +6,7 @@ import zlib
 from functools import cache
 from typing import Any
 
+import cv2
 import gymnasium as gym
 import mujoco
 import numpy as np
@@ -30,6 +31,7 @@ SPLITS = ("all", "train", "heldout")
 CAMERAS = ("agentview", "sideview", "wrist")
 
 N_SUBSTEPS = 10  # physics steps of 4 ms per env step: 25 Hz control, as gymnasium-robotics Fetch
+SUPERSAMPLE = 2  # the observation's cameras render at this multiple of image_size, then average down
 MAX_DELTA = 0.05  # metres of end-effector motion per unit of action, as Fetch
 DOWN_QUAT = np.array([1.0, 0.0, 1.0, 0.0]) / np.sqrt(2.0)  # gripper pointing down
 _ROBOT_INIT_QPOS = {"robot0:slide0": 0.405, "robot0:slide1": 0.48, "robot0:slide2": 0.0}
@@ -158,7 +160,9 @@ class TabletopEnv(gym.Env):
         self.model.geom_rgba[self.model.geom_bodyid == mocap_body, 3] = 0.0  # hide the mocap markers
         self._home = self._settle_robot()
 
-        self.state_layout = dict(state_layout() if object_states else PROPRIO_LAYOUT)  # a copy: the cached one is shared
+        self.state_layout = dict(
+            state_layout() if object_states else PROPRIO_LAYOUT
+        )  # a copy: the cached one is shared
         n_state = max(s.stop for s in self.state_layout.values())
         obs_spaces: dict[str, spaces.Space] = {"instruction": instruction_space()}
         if "state" in obs_mode:
@@ -350,11 +354,28 @@ class TabletopEnv(gym.Env):
         }
 
     def _image(self, camera: str | None = None) -> np.ndarray:
-        """A camera's image at ``image_size``, rendered at that size (MuJoCo multisamples it)."""
+        """A camera's image at ``image_size``: rendered at twice the size without multisampling and
+        averaged down 2x2 (supersampling). On a software renderer (Mesa's llvmpipe) MuJoCo's
+        default 4x multisampling costs a fixed ~8 ms per frame, whatever the size; this costs a
+        third of that and smooths edges as much."""
+        h, w = self.image_size
         if self._obs_renderer is None:
-            self._obs_renderer = open_renderer(self.model, *self.image_size)
+            factor = (
+                SUPERSAMPLE
+                if SUPERSAMPLE * max(h, w) <= min(self.model.vis.global_.offwidth, self.model.vis.global_.offheight)
+                else 1
+            )
+            samples = self.model.vis.quality.offsamples
+            self.model.vis.quality.offsamples = 0  # read once, when the renderer's context is made
+            try:
+                self._obs_renderer = open_renderer(self.model, factor * h, factor * w)
+            finally:
+                self.model.vis.quality.offsamples = samples
         self._obs_renderer.update_scene(self.data, camera=camera or self.camera)
-        return self._obs_renderer.render()
+        frame = self._obs_renderer.render()
+        if frame.shape[:2] != (h, w):
+            frame = cv2.resize(frame, (w, h), interpolation=cv2.INTER_AREA)
+        return frame
 
     def _obs(self) -> dict[str, Any]:
         obs: dict[str, Any] = {"instruction": self.task.instruction}
