@@ -133,7 +133,9 @@ def main(args: Args) -> dict:
             raise SystemExit(f"--vla true reads state+pixels; drop --obs-mode {args.obs_mode!r}")
         args.obs_mode = "state+pixels"
         if args.dagger_rounds:
-            raise SystemExit("--vla true with --dagger-rounds: DAgger's rollouts make envs with one camera and the full state")
+            raise SystemExit(
+                "--vla true with --dagger-rounds: DAgger's rollouts make envs with one camera and the full state"
+            )
     pixels = "pixels" in args.obs_mode
     made = {"object_states": False} if args.vla else {}  # the env's kwargs for the state the policy reads
     if args.demos and len(suites) > 1:

@@ -114,7 +114,11 @@ class CameraEncoder(nn.Module):
         super().__init__()
         c1, c2, c3 = self.CHANNELS
         self.convs = nn.ModuleList(
-            [nn.Conv2d(3, c1, 5, stride=2, padding=2), nn.Conv2d(c1, c2, 3, stride=2, padding=1), nn.Conv2d(c2, c3, 3, padding=1)]
+            [
+                nn.Conv2d(3, c1, 5, stride=2, padding=2),
+                nn.Conv2d(c1, c2, 3, stride=2, padding=1),
+                nn.Conv2d(c2, c3, 3, padding=1),
+            ]
         )
         self.norms = nn.ModuleList([nn.GroupNorm(8, c) for c in self.CHANNELS])
         self.film = nn.Linear(condition_dim, 2 * sum(self.CHANNELS))

@@ -150,7 +150,21 @@ def test_every_packaged_regime_is_the_quick_preset_with_its_head_and_null():
     # the LIBERO regimes run the recipe on LIBERO's suites (their own protocol; the libero venv loads them)
     libero = [n for n in names if n.startswith("libero-")]
     assert libero and all(n.removeprefix("libero-") in names for n in libero)
-    for name in [n for n in names if n not in libero]:
+    # the VLA regimes: the recipe's head and null on a VLA's observation, Table 1's columns, at
+    # least 1,000 episodes per method
+    vla = [n for n in names if n.startswith("vla-")]
+    assert vla and all(n.removeprefix("vla-") in names or n == "vla-tokens-trained-empty" for n in vla)
+    for name in vla:
+        config = load_config(regime_config(name))
+        head, convention = name.removeprefix("vla-").split("-", 1)
+        assert config.name == name and config.policy.head == head and config.policy.observation == "vla"
+        assert null_convention(config.policy.null_instruction, config.train.cond_dropout) == convention
+        table1 = config.experiments.destructive
+        assert table1 == quick.experiments.destructive
+        assert 10 * len(table1.suites) * len(table1.perturbations) * config.eval.episodes_per_task >= 1000
+        built = policy_config(config, head, state_dim=12)
+        assert built.cameras == ["image", "wrist_image"] and built.env_kwargs == {"object_states": False}
+    for name in [n for n in names if n not in libero + vla]:
         config = load_config(regime_config(name))
         head, convention = name.split("-", 1)
         assert config.name == name and config.policy.head == head

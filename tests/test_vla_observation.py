@@ -99,3 +99,33 @@ def test_cameras_are_checked():
     with pytest.raises(ValueError, match="need an image_size"):
         PolicyConfig(state_dim=12, cameras=["image"])
     assert rss_gym  # the envs are registered by the import
+
+
+def test_the_benchmark_runs_on_the_vla_observation(tmp_path):
+    """Its policies read both cameras and the robot's state, and its evaluation's envs give them."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from rss_gym.evaluation.results import read_rows
+
+    config = Path(__file__).parent / "benchmark_fixtures" / "tiny_vla.yaml"
+    out = subprocess.run(
+        [sys.executable, "-m", "rss_gym.cli", "benchmark", "--config", str(config), "--name", "vla", "--runs", str(tmp_path)],
+        capture_output=True, text=True, timeout=900, env={**os.environ, "MUJOCO_GL": "egl"},
+    )  # fmt: skip
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "estimate on this machine" in out.stdout
+    run = tmp_path / "vla"
+    for name in ("base", "mcsi"):
+        saved = json.loads((run / "policies" / "all" / name / "config.json").read_text())["policy"]
+        assert saved["cameras"] == ["image", "wrist_image"] and saved["image_size"] == [32, 32]
+        assert saved["env_kwargs"] == {"object_states": False} and saved["state_dim"] == 12 and saved["slots"] is None
+    rows = read_rows(run / "results.jsonl")
+    assert len(rows) == 10 * 2 * 4 and all(r.error is None for r in rows)  # tasks x columns x methods
+    with pytest.raises(ValueError, match="pointer"):
+        from rss_gym.benchmark import load_config
+
+        load_config(policy={"observation": "vla"})

@@ -28,7 +28,6 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
-import rss_gym  # noqa: E402
 from rss_gym.envs.tabletop.env import N_SUBSTEPS  # noqa: E402
 from rss_gym.evaluation import evaluate  # noqa: E402
 from rss_gym.policies import PolicyConfig, build_policy  # noqa: E402
@@ -123,13 +122,19 @@ def main() -> None:
                 rates.setdefault((size, name), []).append(fn())
     med = {k: statistics.median(v) for k, v in rates.items()}
     print(f"torch threads {torch.get_num_threads()}, {args.repeats} repeats, medians (min-max)")
-    print("| size | MuJoCo's loop, steps/s | env.step, steps/s | env / MuJoCo | evaluate, steps/s | evaluate / env | train steps/s (batch 256) |")
+    print(
+        "| size | MuJoCo's loop, steps/s | env.step, steps/s | env / MuJoCo | evaluate, steps/s | evaluate / env | train steps/s (batch 256) |"
+    )
     print("|---:|---:|---:|---:|---:|---:|---:|")
     for size in sizes:
 
         def cell(name: str) -> str:
             r = rates[(size, name)]
-            return f"{med[(size, name)]:.0f} ({min(r):.0f}-{max(r):.0f})" if name != "train" else f"{med[(size, name)]:.2f}"
+            return (
+                f"{med[(size, name)]:.0f} ({min(r):.0f}-{max(r):.0f})"
+                if name != "train"
+                else f"{med[(size, name)]:.2f}"
+            )
 
         print(
             f"| {size} | {cell('mujoco')} | {cell('env')} | {med[(size, 'env')] / med[(size, 'mujoco')]:.2f} | "

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from rss_gym.envs.libero.object_state import object_layout  # hf-libero is imported only when used
-from rss_gym.envs.scripted_expert import EXPERT_REVISION
 from rss_gym.envs.libero.suites import suite_tasks
+from rss_gym.envs.scripted_expert import EXPERT_REVISION
 from rss_gym.registration import LIBERO_SUITES
 from rss_gym.tasks import Suite, suites
 from rss_gym.tasks import suite as tabletop_suite

@@ -55,6 +55,8 @@ class Policy:
     pointer: bool
     horizon: int = 8  # the flow head's action chunk (the other heads predict one action)
     execute: int = 1  # the flow head: actions of each chunk executed before it is asked again
+    observation: str = "state"  # one of OBSERVATIONS
+    image_size: int = 64  # observation "vla": the cameras' square size
 
 
 @dataclass(frozen=True)
@@ -288,6 +290,11 @@ def load_config(path: str | Path | None = None, preset: str = "quick", **overrid
     return config
 
 
+#: What the shared policies read: "state", every object's and zone's coordinates (and the
+#: robot's); "vla", what a VLA reads, the agentview and wrist cameras and the robot's own state
+OBSERVATIONS = ("state", "vla")
+
+
 def validate(config: BenchmarkConfig) -> None:
     """Every name the config uses exists: suites, heads, encoders, labels, trainings, methods, sources."""
     for name in config.suites:
@@ -300,6 +307,17 @@ def validate(config: BenchmarkConfig) -> None:
     ):
         if value not in valid:
             raise ValueError(f"unknown policy.{key} {value!r}; valid: {list(valid)}")
+    if p.observation not in OBSERVATIONS:
+        raise ValueError(f"unknown policy.observation {p.observation!r}; valid: {list(OBSERVATIONS)}")
+    if p.observation == "vla":
+        if p.pointer:
+            raise ValueError(
+                "policy.observation 'vla' holds no object coordinates for the pointer to attend over; set policy.pointer: false"
+            )
+        if any(is_libero(s) for s in config.suites):
+            raise ValueError(
+                "policy.observation 'vla' runs on the Tabletop suites; on LIBERO the benchmark reads states"
+            )
     if not 1 <= p.execute <= p.horizon:
         raise ValueError(f"policy.execute must be in [1, policy.horizon={p.horizon}], got {p.execute}")
     if not 0.0 <= config.train.cond_dropout < 1.0:

@@ -30,6 +30,7 @@ from rss_gym.benchmark.plan import (
     build_units,
     demo_suites,
     env_kwargs,
+    observation,
     policy_config,
     policy_jobs,
     training_waves,
@@ -115,20 +116,21 @@ def _timed(fn, repeats: int) -> float:
     return float(np.median(times))
 
 
-def _demo_job(suite_name: str, task: int, k: int, noise: float, kwargs: dict) -> DemoJob:
-    """The job of demonstration ``k`` of ``task`` as collection runs it (a LIBERO suite's from its placement draws)."""
+def _demo_job(suite_name: str, task: int, k: int, noise: float, kwargs: dict, seen: dict) -> DemoJob:
+    """The job of demonstration ``k`` of ``task`` as collection runs it (a LIBERO suite's from its
+    placement draws), its env made with ``kwargs`` and the obs mode ``seen``."""
     if is_libero(suite_name):
         s = bench_suite(suite_name)
         return DemoJob(
             s.env_id, task, k, noise=noise, env_id=s.env_id, env_kwargs=frozen_env_kwargs(kwargs), placement=True
         )
-    return DemoJob(suite_name, task, DEMO_INIT_OFFSET + k, noise=noise)
+    return DemoJob(suite_name, task, DEMO_INIT_OFFSET + k, noise=noise, env_kwargs=frozen_env_kwargs(kwargs), **seen)
 
 
-def _expert_episode(suite_name: str, task: int, kwargs: dict) -> tuple[int, float, float]:
+def _expert_episode(suite_name: str, task: int, kwargs: dict, seen: dict) -> tuple[int, float, float]:
     """One expert episode: its length, its reset's seconds and the median seconds of an env step."""
     s = bench_suite(suite_name)
-    env = gym.make(s.env_id, **(kwargs if is_libero(suite_name) else {}))
+    env = gym.make(s.env_id, **seen, **kwargs)
     start = time.perf_counter()
     first = {"placement": 0} if is_libero(suite_name) else {"init_state": DEMO_INIT_OFFSET}
     obs, _ = env.reset(options={"task": task, **first})
@@ -146,9 +148,9 @@ def _expert_episode(suite_name: str, task: int, kwargs: dict) -> tuple[int, floa
     return len(steps), reset, float(np.median(steps))
 
 
-def _demo_seconds(suite_name: str, task: int, noise: float, kwargs: dict) -> float:
+def _demo_seconds(suite_name: str, task: int, noise: float, kwargs: dict, seen: dict) -> float:
     """The seconds of a recorded demonstration as collection runs it (two of them, one env made)."""
-    jobs = [_demo_job(suite_name, task, k, noise, kwargs) for k in range(2)]
+    jobs = [_demo_job(suite_name, task, k, noise, kwargs, seen) for k in range(2)]
     start = time.perf_counter()
     list(run_many(run_demo, jobs, workers=1))
     return (time.perf_counter() - start) / len(jobs)
@@ -194,15 +196,15 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None) -> Rates:
     try:
         jobs = policy_jobs(config)
         suites = demo_suites(jobs)
-        kwargs = env_kwargs(config)
+        kwargs, seen = env_kwargs(config), observation(config)
         demo, env_step, reset, length = {}, {}, {}, {}
         for name in suites:
             ends = (0, len(bench_suite(name).tasks) - 1)  # the first and last task
-            runs = [_expert_episode(name, t, kwargs) for t in ends]
+            runs = [_expert_episode(name, t, kwargs, seen) for t in ends]
             length[name] = float(np.mean([r[0] for r in runs]))
             reset[name] = float(np.mean([r[1] for r in runs]))
             env_step[name] = float(np.mean([r[2] for r in runs]))
-            demo[name] = float(np.mean([_demo_seconds(name, t, config.demos.noise, kwargs) for t in ends]))
+            demo[name] = float(np.mean([_demo_seconds(name, t, config.demos.noise, kwargs, seen) for t in ends]))
         worker_start = _worker_start()
         frame, v = 0.0, config.videos
         if v and v.count:
@@ -211,7 +213,7 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None) -> Rates:
             frame = _timed(env.render, 3)
             env.close()
         t, batch = config.train, config.eval.batch
-        env = gym.make(bench_suite(suites[0]).env_id, **kwargs)
+        env = gym.make(bench_suite(suites[0]).env_id, **seen, **kwargs)
         state_dim, action_dim = env.observation_space["state"].shape[0], env.action_space.shape[0]
         env.close()
         policies, builds = {}, []
@@ -231,6 +233,9 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None) -> Rates:
             opt = torch.optim.AdamW([q for q in policy.parameters() if q.requires_grad], lr=1e-4)
             n = max(t.batch_size, t.mcsi_batch_size * max(1, t.mcsi_draws))
             obs = {"state": torch.randn(n, state_dim), "instruction": [texts[i % 64] for i in range(n)]}
+            for key in policy.camera_encoders:  # a VLA's cameras: images as the demonstrations hold them
+                size = policy.config.image_size
+                obs[key] = torch.as_tensor(rng.integers(0, 256, (n, *size, 3), dtype=np.uint8))
             actions = torch.rand(n, policy.config.horizon, action_dim) * 2 - 1  # (batch, horizon, action)
 
             def step(policy=policy, opt=opt, obs=obs, actions=actions):
@@ -252,7 +257,7 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None) -> Rates:
             plain = _policy_share(actor.lockstep_fn(1.0), first, batch, kwargs)
             steered_step = _policy_share(actor.lockstep_fn(config.eval.gamma), first, batch, kwargs)
         else:
-            pool = EnvPool()
+            pool = EnvPool(*actor.observation)
             _lockstep_step(actor.lockstep_fn(1.0), first, batch, pool)  # makes the envs
             plain = _lockstep_step(actor.lockstep_fn(1.0), first, batch, pool) - env_step[first]
             steered_step = _lockstep_step(actor.lockstep_fn(config.eval.gamma), first, batch, pool) - env_step[first]

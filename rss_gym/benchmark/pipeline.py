@@ -30,6 +30,7 @@ from rss_gym.benchmark.plan import (
     demo_suites,
     env_kwargs,
     find_job,
+    observation,
     policy_config,
     policy_jobs,
     training_waves,
@@ -102,10 +103,10 @@ def demos_for(suite: str, config: BenchmarkConfig, run_dir: Path, workers: int |
     """The suite's demonstrations: reused from the cache (or the run) when present, else collected."""
     d = config.demos
     folder = Path(d.cache) if d.cache else run_dir / "demos"
-    libero = {"env_id": bench_suite(suite).env_id, "env_kwargs": env_kwargs(config)} if is_libero(suite) else {}
+    made = {"env_kwargs": env_kwargs(config)} | ({"env_id": bench_suite(suite).env_id} if is_libero(suite) else {})
     return cached_demos(
         suite, folder, d.episodes_per_task, noise=d.noise, seed=config.seed, workers=workers, progress=progress,
-        **libero,
+        **observation(config), **made,
     )  # fmt: skip
 
 
@@ -122,7 +123,8 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: Be
     t = config.train
     mcsi = job.training == "mcsi"
     horizon = action_horizon(config, job.head)
-    data = DemoDataset(demos, split=job.split, action_horizon=horizon, max_per_task=job.max_per_task)
+    keys = ("state", *(policy_config(config, job.head, 1).cameras or ()))  # what the run's policies read
+    data = DemoDataset(demos, split=job.split, obs_keys=keys, action_horizon=horizon, max_per_task=job.max_per_task)
     # Seeded here, before the weights are drawn: a resumed run that trains only some policies
     # must initialise each exactly as an uninterrupted run does.
     torch.manual_seed(config.seed)

@@ -125,17 +125,31 @@ def action_horizon(config: BenchmarkConfig, head: str) -> int:
 
 def env_kwargs(config: BenchmarkConfig) -> dict:
     """What the run makes its envs with beyond the obs mode: on LIBERO, the objects of every
-    LIBERO suite it trains on in the state (one layout for the shared policies)."""
+    LIBERO suite it trains on in the state (one layout for the shared policies); for a VLA's
+    observation, no objects in the state."""
+    if config.policy.observation == "vla":
+        return {"object_states": False}
     return libero_env_kwargs([s for s in shared_suites(config) if is_libero(s)])
+
+
+def observation(config: BenchmarkConfig) -> dict:
+    """The obs mode the run makes its envs with, as ``gym.make`` takes it: the state alone (the
+    envs' default), or for a VLA's observation both cameras at ``policy.image_size``."""
+    if config.policy.observation == "vla":
+        return {"obs_mode": "state+pixels", "image_size": config.policy.image_size, "wrist_camera": True}
+    return {}
 
 
 def policy_config(config: BenchmarkConfig, head: str, state_dim: int, action_dim: int = 4) -> PolicyConfig:
     """The architecture of a freshly trained policy of the run with ``head``."""
-    p, kwargs = config.policy, env_kwargs(config)
+    p, kwargs, seen = config.policy, env_kwargs(config), observation(config)
     slots = (libero_slots(kwargs["object_states"]) if kwargs else state_slots()) if p.pointer else None
+    size = seen.get("image_size")
     return PolicyConfig(
         head=head,
         state_dim=state_dim,
+        image_size=(size, size) if size else None,
+        cameras=["image", "wrist_image"] if seen.get("wrist_camera") else None,
         action_dim=action_dim,
         horizon=action_horizon(config, head),
         execute=p.execute if head == "flow" else 1,

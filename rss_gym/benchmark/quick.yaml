@@ -21,6 +21,9 @@ policy:                    # base and MCSI are each ONE policy trained on all th
   hidden: 256
   null_instruction: token  # the null of condition dropout and RAS: token (learned, not any text) | empty ("")
   pointer: true            # attention from the instruction over the state's objects and zones
+  observation: state       # state: every object's and zone's coordinates | vla: what a VLA sees, the agentview and wrist
+                           # cameras and the robot's own state, no object coordinates (Tabletop suites; pointer: false)
+  image_size: 64           # observation vla: the cameras' square size (pixels)
   horizon: 8               # head flow: actions per predicted chunk (the other heads predict one)
   execute: 1               # head flow: actions of each chunk executed before the policy is asked again
 

@@ -35,7 +35,7 @@ class DemoJob:
     frame_size: int = 256
     env_id: str | None = None  # an env other than a Tabletop suite (then ``suite`` is only a label)
     wrist_camera: bool = False  # pixel modes: also the eye-in-hand image
-    env_kwargs: tuple[tuple[str, Any], ...] = ()  # what else ``env_id`` is made with (name, value)
+    env_kwargs: tuple[tuple[str, Any], ...] = ()  # what else the env is made with (name, value)
     # an env that ships initial states (LIBERO): start from its placement draw ``init_state``
     # instead of shipped state ``init_state`` (the scenes evaluations start from)
     placement: bool = False

@@ -409,13 +409,18 @@ def _rim_grasp(scene: Scene, name: str, pts: np.ndarray, bottom: float, top: flo
     # the outer finger going down beside the rim, and the hand above the palm (it is as tall as
     # HAND_HEIGHT): each angle at its own grip height
     finger = np.concatenate(
-        [np.repeat(centre + u * (radius + 0.02), 3, axis=0), (np.array([-0.012, 0.0, PALM])[None] + zs[:, None]).reshape(-1, 1)],
+        [
+            np.repeat(centre + u * (radius + 0.02), 3, axis=0),
+            (np.array([-0.012, 0.0, PALM])[None] + zs[:, None]).reshape(-1, 1),
+        ],
         axis=1,
     )
     hand = np.concatenate(
         [
             np.repeat(palm_xy, 2, axis=1).reshape(-1, 2),
-            (zs[:, None, None] + PALM + np.array([0.005, HAND_HEIGHT])[None, None]).repeat(palm_xy.shape[1], 1).reshape(-1, 1),
+            (zs[:, None, None] + PALM + np.array([0.005, HAND_HEIGHT])[None, None])
+            .repeat(palm_xy.shape[1], 1)
+            .reshape(-1, 1),
         ],
         axis=1,
     )
