@@ -11,6 +11,7 @@ import gymnasium as gym
 from tqdm import tqdm
 
 from rss_gym.demos.hdf5 import write_demos
+from rss_gym.demos.heap import release_freed_memory
 from rss_gym.demos.rollout import DEMO_INIT_OFFSET, DemoJob, DemoRun, run_demo, run_many, task_count
 from rss_gym.env_kwargs import frozen_env_kwargs
 from rss_gym.envs.scripted_expert import EXPERT_REVISION
@@ -113,4 +114,7 @@ def collect_demos(
             layout = state_layout()
         layout = layout if "state" in obs_mode else None
     n = write_demos(out, runs, env_args, layout)
-    return {"path": str(out), "demos": n, "failed_attempts": failures, "steps": sum(r.length for r in runs)}
+    summary = {"path": str(out), "demos": n, "failed_attempts": failures, "steps": sum(r.length for r in runs)}
+    del runs, kept
+    release_freed_memory()
+    return summary
