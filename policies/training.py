@@ -149,7 +149,7 @@ def train_bc(
     if policy_device(policy) != device:  # after the statistics: they are fitted where the demonstrations are
         policy.to(device)
     # Whole dataset as tensors: small enough, and far faster than a DataLoader on CPU.
-    obs_all = {k: torch.as_tensor(np.concatenate([d.obs[k] for d in data.demos])).to(device) for k in keys}
+    obs_all = {k: torch.as_tensor(data.obs[k]).to(device) for k in keys}  # on the CPU, the dataset's own arrays
     if "state" in obs_all:
         obs_all["state"] = obs_all["state"].float()
     distinct = list(dict.fromkeys(d.instruction for d in data.demos))

@@ -51,6 +51,9 @@ def test_loader_yields_torch_batches(tmp_path):
     assert isinstance(batch["instruction"], list) and len(batch["instruction"]) == 16
     heldout = DemoDataset(path, split="heldout")
     assert {d.task_index for d in heldout.demos} == {4}
+    # every step held once: the dataset's array is the file's demos in order, each demo a view into it
+    np.testing.assert_array_equal(ds.obs["state"], np.concatenate([d.obs["state"] for d in read_demos(path)]))
+    assert all(np.shares_memory(d.obs["state"], ds.obs["state"]) for d in ds.demos)
 
 
 def test_the_cache_reuses_a_file_only_if_its_experts_and_arguments_are_the_ones_asked_for(tmp_path):

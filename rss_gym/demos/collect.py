@@ -11,7 +11,7 @@ import gymnasium as gym
 from tqdm import tqdm
 
 from rss_gym.demos.hdf5 import write_demos
-from rss_gym.demos.heap import release_freed_memory
+from rss_gym.demos.heap import keep_large_arrays_on_mmap, release_freed_memory
 from rss_gym.demos.rollout import DEMO_INIT_OFFSET, DemoJob, DemoRun, run_demo, run_many, task_count
 from rss_gym.env_kwargs import frozen_env_kwargs
 from rss_gym.envs.scripted_expert import EXPERT_REVISION
@@ -65,6 +65,7 @@ def collect_demos(
     kept: dict[int, list[DemoRun]] = {t: [] for t in task_ids}
     attempts = {t: 0 for t in task_ids}
     failures = 0
+    keep_large_arrays_on_mmap()  # the episodes' images, freed once written, go back to the OS
     bar = tqdm(total=episodes_per_task * len(task_ids), desc=f"collect {name}", disable=not progress, unit="demo")
     for _ in range(MAX_ROUNDS):
         jobs = []

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from rss_gym.demos.hdf5 import read_demos
+from rss_gym.demos.hdf5 import Demo, read_demos
+from rss_gym.demos.heap import keep_large_arrays_on_mmap, release_freed_memory
 
 
 class DemoDataset:
@@ -17,6 +18,9 @@ class DemoDataset:
     float32 tensor of the next ``action_horizon`` actions (the last one repeated past the end),
     "instruction": str, "task_index": int}``; torch's default collate batches it, with the
     instructions as a list of strings.
+
+    ``obs[key]`` holds every step of every demo, in order, as one array (what training samples
+    from), and each demo's ``obs[key]`` is a view into it: the images are held once.
     """
 
     def __init__(
@@ -31,6 +35,7 @@ class DemoDataset:
         if action_horizon < 1:
             raise ValueError(f"action_horizon must be >= 1, got {action_horizon}")
         paths = [path] if isinstance(path, (str, Path)) else list(path)
+        keep_large_arrays_on_mmap()  # each demo's arrays, once copied into obs below, go back to the OS
         self.demos = [
             d for p in paths for d in read_demos(p, split, obs_keys) if tasks is None or d.task_index in tasks
         ]
@@ -45,6 +50,8 @@ class DemoDataset:
         if not self.demos:
             raise ValueError(f"no demos in {path} for split={split!r}, tasks={tasks}")
         self.obs_keys, self.horizon = obs_keys, action_horizon
+        self.obs = {k: _stack(self.demos, k) for k in obs_keys}
+        release_freed_memory()
         self.index = np.array([(i, t) for i, d in enumerate(self.demos) for t in range(len(d.actions))])
 
     def __len__(self) -> int:
@@ -61,6 +68,20 @@ class DemoDataset:
         sample["instruction"] = demo.instruction
         sample["task_index"] = demo.task_index
         return sample
+
+
+def _stack(demos: list[Demo], key: str) -> np.ndarray:
+    """``key``'s steps of every demo as one array; each demo's ``obs[key]`` becomes a view into it
+    (its own array, freed as the next is copied, so the stacking needs little more than the result)."""
+    first = demos[0].obs[key]
+    out = np.empty((sum(len(d.obs[key]) for d in demos), *first.shape[1:]), dtype=first.dtype)
+    start = 0
+    for d in demos:
+        stop = start + len(d.obs[key])
+        out[start:stop] = d.obs[key]
+        d.obs[key] = out[start:stop]
+        start = stop
+    return out
 
 
 def demo_loader(path: str | Path, batch_size: int = 256, shuffle: bool = True, seed: int = 0, **dataset_kwargs):
