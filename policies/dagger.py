@@ -65,6 +65,7 @@ def dagger(
     teacher: Teacher | None = None,
     progress: bool = True,
     log=print,
+    device: str = "cpu",
 ) -> tuple[LanguagePolicy, list[dict], list[Path]]:
     """Run DAgger from ``policy`` (already trained on ``demos``, demonstration files of Tabletop
     suites) for ``config.rounds`` rounds; every task present in the demonstrations is rolled out.
@@ -74,7 +75,8 @@ def dagger(
     where it stopped). ``train`` is the training recipe (MCSI included, with ``teacher``); its
     ``steps`` are replaced by ``config.steps`` when that is set. Returns the final policy, one
     history row per round (the policy's rollout success before that round's training, overall and
-    per suite, the samples added) and the files written.
+    per suite, the samples added) and the files written. Each round trains on ``device`` (as
+    :func:`train_bc`); the rollouts run the policy where it is.
     """
     cfg = config or DaggerConfig()
     train = train or TrainConfig()
@@ -137,7 +139,7 @@ def dagger(
         if cfg.mode == "finetune":  # a trainable copy of the current weights (the EMA model train_bc returns is frozen)
             learner.load_state_dict(policy.state_dict())
         round_train = replace(train, seed=train.seed + r + 1)
-        policy, losses = train_bc(learner, data, round_train, teacher=teacher, progress=progress)
+        policy, losses = train_bc(learner, data, round_train, teacher=teacher, progress=progress, device=device)
         history.append(
             {
                 "round": r + 1,

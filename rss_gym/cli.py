@@ -18,7 +18,7 @@ from rss_gym.atomic_files import atomic_text, refuse_existing
 from rss_gym.benchmark import EvalRun, load_config, run_benchmark, run_eval
 from rss_gym.benchmark.compare import Run, render_comparison
 from rss_gym.benchmark.cost import estimate_run
-from rss_gym.benchmark.regimes import regime_config
+from rss_gym.benchmark.packaged import packaged_config
 from rss_gym.benchmark.report import write_report
 from rss_gym.demos import collect_demos
 from rss_gym.demos.lerobot import export_lerobot
@@ -407,7 +407,7 @@ def paraphrase(
     "--config",
     "config_path",
     default=None,
-    help="YAML merged over the preset, or a packaged regime's name (flow-untrained, ...; see docs/guide/benchmark.md)",
+    help="YAML merged over the preset, or a packaged config's name (a regime such as flow-untrained, or table4-ood, ...; see docs/guide/benchmark.md)",
 )
 @click.option("--name", default=None, help="run name (default: the preset's name)")
 @click.option(
@@ -418,21 +418,34 @@ def paraphrase(
 @click.option("--address", default=None, help="Ray cluster address (default: start a local one)")
 @click.option("--workers", default=None, type=COUNT, help="local processes (default: one per core)")
 @click.option("--estimate", is_flag=True, help="print the plan and its time estimate on this machine, and run nothing")
-def benchmark(preset, config_path, name, runs, resume, backend, address, workers, estimate) -> None:
+@click.option(
+    "--device",
+    default="auto",
+    show_default=True,
+    help="where the policies train: auto (CUDA when torch sees one, else the CPU), cpu, cuda or cuda:N; "
+    "demos and evaluation run in CPU workers",
+)
+def benchmark(preset, config_path, name, runs, resume, backend, address, workers, estimate, device) -> None:
     """Collect demos, train base and MCSI policies, evaluate {base, +RAS, +MCSI, +RAS & MCSI}, report."""
 
     overrides = {} if workers is None else {"workers": workers}
     if config_path is not None and not Path(config_path).is_file():
         try:
-            config_path = regime_config(config_path)
+            config_path = packaged_config(config_path)
         except ValueError as e:
             raise click.BadParameter(str(e), param_hint="--config") from None
     config = load_config(config_path, preset=preset, **overrides)
+    try:
+        resolve_device(device)
+    except ValueError as e:
+        raise click.BadParameter(str(e), param_hint="--device") from None
     if estimate:
-        click.echo(estimate_run(config).describe())
+        click.echo(estimate_run(config, device=device).describe())
         return
     run_dir = Path(runs) / (name or config.name or config.preset)
-    report = run_benchmark(config, run_dir, resume=resume, backend=backend, address=address, log=click.echo)
+    report = run_benchmark(
+        config, run_dir, resume=resume, backend=backend, address=address, log=click.echo, device=device
+    )
     click.echo(f"report: {report}")
 
 

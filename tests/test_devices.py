@@ -53,3 +53,46 @@ def test_training_and_evaluation_run_on_cuda(tmp_path):  # pragma: no cover - wh
         assert next(trained.parameters()).device.type == "cuda" and np.isfinite(history[-1]["loss"])
         rows = evaluate(trained, "goal", tasks=[0], episodes_per_task=1, gamma=1.5)
         assert rows and rows[0].error is None
+
+
+def _benchmark_policy(tmp_path, device: str):
+    """The tiny benchmark's base policy trained by the pipeline on ``device``: its bytes and its record."""
+    import json
+    from pathlib import Path
+
+    from rss_gym.benchmark import load_config
+    from rss_gym.benchmark.pipeline import train_policy
+    from rss_gym.benchmark.plan import policy_jobs
+    from rss_gym.demos import collect_demos
+
+    config = load_config(Path(__file__).parent / "benchmark_fixtures" / "tiny.yaml")
+    demos = tmp_path / "goal.hdf5"
+    if not demos.exists():
+        collect_demos("goal", demos, episodes_per_task=1, tasks=[0, 1], workers=1, progress=False)
+    job = next(j for j in policy_jobs(config) if j.name == "base")
+    out = train_policy(job, [demos], tmp_path / device, config, progress=False, device=device)
+    return (out / "model.safetensors").read_bytes(), json.loads((out / "config.json").read_text())
+
+
+def test_the_benchmark_trains_on_the_cpu_unless_torch_sees_cuda(tmp_path):
+    cpu, record = _benchmark_policy(tmp_path, "cpu")
+    assert record["device"] == "cpu"
+    if torch.cuda.is_available():  # pragma: no cover - where a GPU exists
+        _, on_auto = _benchmark_policy(tmp_path, "auto")
+        assert on_auto["device"].startswith("cuda")
+    else:  # auto is the CPU path itself: the same weights to the bit
+        auto, on_auto = _benchmark_policy(tmp_path, "auto")
+        assert auto == cpu and on_auto["device"] == "cpu"
+
+
+def test_the_estimate_says_where_the_policies_train():
+    from pathlib import Path
+
+    from rss_gym.benchmark import load_config
+    from rss_gym.benchmark.cost import estimate_run
+
+    config = load_config(Path(__file__).parent / "benchmark_fixtures" / "tiny.yaml")
+    text = estimate_run(config, workers=1, device="cpu").describe()
+    assert "training" in text and " on cpu, " in text
+    if torch.cuda.is_available():  # pragma: no cover - where a GPU exists
+        assert " on cuda:" in estimate_run(config, workers=1, device="auto").describe()

@@ -182,7 +182,8 @@ def test_every_packaged_regime_is_the_quick_preset_with_its_head_and_null():
 def test_the_benchmark_command_takes_a_regime_by_name():
     runner = CliRunner()
     result = runner.invoke(main, ["benchmark", "--config", "nonesuch", "--estimate"])
-    assert result.exit_code == 1 and "packaged regimes" in result.output and "flow-untrained" in result.output
+    assert result.exit_code == 1 and "packaged configs" in result.output
+    assert "flow-untrained" in result.output and "table4-ood" in result.output  # regimes and tables
 
 
 def _run(tmp_path, name, meta_config, base_ok, ras_ok, share=None):

@@ -26,13 +26,13 @@ import torch
 from rss_gym.benchmark.bench_suites import bench_suite, is_libero
 from rss_gym.benchmark.config import BenchmarkConfig
 from rss_gym.benchmark.plan import (
-    SHARED,
     build_units,
     demo_suites,
     env_kwargs,
     observation,
     policy_config,
     policy_jobs,
+    runs_dagger,
     training_waves,
 )
 from rss_gym.demos.rollout import DEMO_INIT_OFFSET, DemoJob, run_demo, run_many
@@ -41,6 +41,7 @@ from rss_gym.evaluation.policy_source import Actor
 from rss_gym.evaluation.rollouts import EnvPool, episode, run_episodes
 from rss_gym.expert import expert
 from rss_gym.policies import build_policy
+from rss_gym.policies.protocol import resolve_device
 
 
 @dataclass(frozen=True)
@@ -59,6 +60,7 @@ class Rates:
     policy_load: float  # every further policy of the process (the encoder's weights are cached)
     worker_start: float  # a spawned worker process importing torch, MuJoCo and the library
     frame: float  # rendering one video frame
+    train_device: str  # where the training step was timed, as the run trains: "cpu", or e.g. "cuda:0 (NVIDIA L4)"
 
 
 @dataclass(frozen=True)
@@ -93,10 +95,11 @@ class Estimate:
         return (
             f"plan: {self.demos:,} demonstrations, {self.policies} policies ({self.train_steps:,} optimizer steps), "
             f"{self.episodes:,} episodes (at most {self.eval_steps_max:,} env steps)\n"
-            f"estimate on this machine, {self.workers} worker(s): demos {m(s['demos'])}, training {m(s['train'])}, "
+            f"estimate on this machine, {self.workers} worker(s): demos {m(s['demos'])}, "
+            f"training {m(s['train'])} on {self.rates.train_device}, "
             f"evaluation {m(s['eval_low'])}-{m(s['eval_high'])} (every episode as short as the expert's .. "
             f"every episode to its step limit), videos {m(s['videos'])}; total {m(self.low)}-{m(self.high)}\n"
-            f"(demos and evaluation split over the workers: on one, evaluation would take "
+            f"(demos and evaluation split over the workers, on the CPU: on one, evaluation would take "
             f"{m(s['eval_low'] * self.workers)}-{m(s['eval_high'] * self.workers)})"
         )
 
@@ -188,9 +191,19 @@ def _worker_start() -> float:
     return time.perf_counter() - start
 
 
-def measure_rates(config: BenchmarkConfig, workers: int | None = None) -> Rates:
+def device_name(device: torch.device) -> str:
+    """``cpu``, or a CUDA device with its model, e.g. ``cuda:0 (NVIDIA L4)``."""
+    if device.type != "cuda":
+        return device.type
+    index = device.index if device.index is not None else torch.cuda.current_device()
+    return f"cuda:{index} ({torch.cuda.get_device_name(index)})"
+
+
+def measure_rates(config: BenchmarkConfig, workers: int | None = None, device: str = "auto") -> Rates:
     """Measure this machine's rates for ``config`` on ``workers`` processes (default: one per core;
-    a few seconds, one thread as a worker has, training on the threads the plan gives it)."""
+    a few seconds, one thread as a worker has, training on the threads the plan gives it, on
+    ``device`` as the run trains: ``auto`` is CUDA when torch sees one)."""
+    train_device = resolve_device(device)
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
@@ -230,25 +243,32 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None) -> Rates:
         for head, policy in policies.items():
             policy.state_encoder.fit(torch.randn(256, state_dim))
             policy.fit_text(texts)
+            policy.to(train_device)  # where the run trains (and back to the CPU below, where evaluation runs)
             opt = torch.optim.AdamW([q for q in policy.parameters() if q.requires_grad], lr=1e-4)
             n = max(t.batch_size, t.mcsi_batch_size * max(1, t.mcsi_draws))
             obs = {"state": torch.randn(n, state_dim), "instruction": [texts[i % 64] for i in range(n)]}
             for key in policy.camera_encoders:  # a VLA's cameras: images as the demonstrations hold them
                 size = policy.config.image_size
                 obs[key] = torch.as_tensor(rng.integers(0, 256, (n, *size, 3), dtype=np.uint8))
-            actions = torch.rand(n, policy.config.horizon, action_dim) * 2 - 1  # (batch, horizon, action)
+            obs = {k: v.to(train_device) if isinstance(v, torch.Tensor) else v for k, v in obs.items()}
+            actions = (torch.rand(n, policy.config.horizon, action_dim) * 2 - 1).to(
+                train_device
+            )  # (batch, horizon, action)
 
             def step(policy=policy, opt=opt, obs=obs, actions=actions):
                 loss = policy.loss(obs, actions).float().mean()
                 opt.zero_grad(set_to_none=True)
                 loss.backward()
                 opt.step()
+                if train_device.type == "cuda":
+                    torch.cuda.synchronize(train_device)
 
             policy.train()
             train_step[head] = {}
             for n in sorted({t for wave, t in waves if any(j.head == head for j in wave)}):
                 torch.set_num_threads(n)  # as the plan trains it: alone on the cores, or side by side
                 train_step[head][n] = _timed(step, 3)
+            policy.to("cpu")
         torch.set_num_threads(1)
         policy = next(iter(policies.values())).eval()
         first = suites[0]
@@ -262,15 +282,21 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None) -> Rates:
             plain = _lockstep_step(actor.lockstep_fn(1.0), first, batch, pool) - env_step[first]
             steered_step = _lockstep_step(actor.lockstep_fn(config.eval.gamma), first, batch, pool) - env_step[first]
             pool.close()
-        return Rates(demo, env_step, reset, length, train_step, plain, steered_step, build, load, worker_start, frame)
+        return Rates(
+            demo, env_step, reset, length, train_step, plain, steered_step, build, load, worker_start, frame,
+            device_name(train_device),
+        )  # fmt: skip
     finally:
         torch.set_num_threads(threads)
 
 
-def estimate_run(config: BenchmarkConfig, workers: int | None = None, rates: Rates | None = None) -> Estimate:
-    """The plan of ``config`` and its estimated time on ``workers`` processes (default: one per core)."""
+def estimate_run(
+    config: BenchmarkConfig, workers: int | None = None, rates: Rates | None = None, device: str = "auto"
+) -> Estimate:
+    """The plan of ``config`` and its estimated time on ``workers`` processes (default: one per
+    core), its policies training on ``device``."""
     workers = workers or config.workers or os.cpu_count() or 1
-    rates = rates or measure_rates(config, workers)
+    rates = rates or measure_rates(config, workers, device)
     jobs = policy_jobs(config)
     suites = demo_suites(jobs)
     per_suite = {s: len(bench_suite(s).tasks) * config.demos.episodes_per_task for s in suites}
@@ -283,7 +309,7 @@ def estimate_run(config: BenchmarkConfig, workers: int | None = None, rates: Rat
     dagger_s, dagger_steps = 0.0, 0
     if (d := config.dagger) is not None:  # rollouts to the step limit at worst, and the rounds' steps
         lockstep = d.to_config().num_envs  # rollouts sharing one policy call
-        for j in (j for j in jobs if j.suite == SHARED):
+        for j in (j for j in jobs if runs_dagger(config, j)):
             for s in j.trains_on:
                 su = bench_suite(s)
                 rollouts = d.rounds * d.episodes_per_task * len(su.tasks)

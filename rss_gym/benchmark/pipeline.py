@@ -23,7 +23,6 @@ from rss_gym.benchmark.bench_suites import bench_suite, expert_revision, is_libe
 from rss_gym.benchmark.config import BenchmarkConfig
 from rss_gym.benchmark.cost import estimate_run
 from rss_gym.benchmark.plan import (
-    SHARED,
     PolicyJob,
     action_horizon,
     build_units,
@@ -33,6 +32,7 @@ from rss_gym.benchmark.plan import (
     observation,
     policy_config,
     policy_jobs,
+    runs_dagger,
     training_waves,
 )
 from rss_gym.benchmark.report import write_report
@@ -48,6 +48,7 @@ from rss_gym.evaluation.rollouts import episode
 from rss_gym.language.rewrite_sources import GRAMMAR, rewrite_source, source_teacher
 from rss_gym.policies import TrainConfig, build_policy, load_policy, save_policy, train_bc
 from rss_gym.policies.dagger import dagger
+from rss_gym.policies.protocol import resolve_device
 from rss_gym.tasks import suite as get_suite
 
 
@@ -115,8 +116,11 @@ def trained(policy: Path) -> bool:
     return (policy / "config.json").exists() and (policy / "model.safetensors").exists()
 
 
-def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: BenchmarkConfig, progress: bool) -> Path:
-    """Train (or adapt) one policy of the plan on ``demos`` into ``policy_dir/<suite>/<name>``; skipped if it exists."""
+def train_policy(
+    job: PolicyJob, demos: list[Path], policy_dir: Path, config: BenchmarkConfig, progress: bool, device: str = "auto"
+) -> Path:
+    """Train (or adapt) one policy of the plan on ``demos`` into ``policy_dir/<suite>/<name>`` on
+    ``device`` (a torch device name, or ``auto``); skipped if it exists."""
     out = policy_dir / job.suite / job.name
     if trained(out):
         return out
@@ -149,19 +153,28 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: Be
     if mcsi and job.teacher != GRAMMAR:
         teacher = source_teacher(rewrite_source(job.teacher, config.rewrites.get(job.teacher)))
     start = time.perf_counter()
-    policy, history = train_bc(policy, data, cfg, teacher=teacher, progress=progress)
+    policy, history = train_bc(policy, data, cfg, teacher=teacher, progress=progress, device=device)
     dagger_history = []
-    if config.dagger is not None and job.suite == SHARED:
+    if runs_dagger(config, job):
         # DAgger after BC: the policy's own rollouts, labelled by the expert, in the run's dagger/<name>/
         rollouts = policy_dir.parent / "dagger" / job.name
         policy, dagger_history, _ = dagger(
-            policy, demos, rollouts, config.dagger.to_config(), cfg, teacher, progress, log=lambda m: None
+            policy,
+            demos,
+            rollouts,
+            config.dagger.to_config(),
+            cfg,
+            teacher,
+            progress,
+            log=lambda m: None,
+            device=device,
         )
     meta = {
         "job": asdict(job),
         "train": asdict(cfg),
         "demos": [str(d) for d in demos],
         "seconds": time.perf_counter() - start,
+        "device": str(resolve_device(device)),
         "history": history,
         "dagger": dagger_history,
     }
@@ -169,19 +182,27 @@ def train_policy(job: PolicyJob, demos: list[Path], policy_dir: Path, config: Be
     return save_policy(policy, out, meta)
 
 
-def _train_in_worker(job: PolicyJob, demos: list[Path], policy_dir: Path, config: BenchmarkConfig, threads: int):
+def _train_in_worker(
+    job: PolicyJob, demos: list[Path], policy_dir: Path, config: BenchmarkConfig, threads: int, device: str
+):
     torch.set_num_threads(threads)
     start = time.perf_counter()
-    train_policy(job, demos, policy_dir, config, progress=False)
+    train_policy(job, demos, policy_dir, config, progress=False, device=device)
     return time.perf_counter() - start
 
 
 def train_policies(
-    config: BenchmarkConfig, demos: dict[str, Path], policy_dir: Path, workers: int, progress: bool, log=print
+    config: BenchmarkConfig,
+    demos: dict[str, Path],
+    policy_dir: Path,
+    workers: int,
+    progress: bool,
+    log=print,
+    device: str = "auto",
 ) -> None:
     """Train every policy of the plan that is not in ``policy_dir`` yet, wave by wave
-    (:func:`~rss_gym.benchmark.plan.training_waves`): the jobs of a wave side by side in spawned
-    processes, each on the threads the plan gives it."""
+    (:func:`~rss_gym.benchmark.plan.training_waves`) on ``device``: the jobs of a wave side by side
+    in spawned processes, each on the threads the plan gives it (on a GPU, sharing it)."""
     cores = os.cpu_count() or 1
     for wave, threads in training_waves(config, workers, cores):
         todo = [j for j in wave if not trained(policy_dir / j.suite / j.name)]
@@ -192,7 +213,7 @@ def train_policies(
             before = torch.get_num_threads()
             torch.set_num_threads(threads)
             try:
-                train_policy(todo[0], paths[todo[0].name], policy_dir, config, progress)
+                train_policy(todo[0], paths[todo[0].name], policy_dir, config, progress, device)
             finally:
                 torch.set_num_threads(before)
             continue
@@ -201,7 +222,9 @@ def train_policies(
         with ProcessPoolExecutor(
             min(workers, len(todo)), mp_context=ctx, initializer=exit_with_parent, initargs=(os.getpid(),)
         ) as ex:
-            futures = {ex.submit(_train_in_worker, j, paths[j.name], policy_dir, config, threads): j for j in todo}
+            futures = {
+                ex.submit(_train_in_worker, j, paths[j.name], policy_dir, config, threads, device): j for j in todo
+            }
             for f in as_completed(futures):
                 log(f"trained {futures[f].suite}/{futures[f].name} in {f.result():.0f} s")
 
@@ -214,12 +237,16 @@ def run_benchmark(
     address: str | None = None,
     progress: bool = True,
     log=print,
+    device: str = "auto",
 ) -> Path:
-    """Run the whole benchmark into ``run_dir``; returns the report's path."""
+    """Run the whole benchmark into ``run_dir``; returns the report's path. The policies train on
+    ``device`` (``auto``: CUDA when torch sees one, else the CPU); demonstrations and evaluation
+    run in CPU worker processes, one per core unless the config says."""
     run_dir = Path(run_dir).resolve()
+    resolve_device(device)  # an unknown or absent device is an error before anything runs
     prepare_run(run_dir, config, resume)
     workers = config.workers
-    estimate = estimate_run(config, workers)  # measured here, before any stage runs
+    estimate = estimate_run(config, workers, device=device)  # measured here, before any stage runs
     log(estimate.describe())
     timings = {}
     t0 = time.perf_counter()
@@ -231,7 +258,7 @@ def run_benchmark(
 
     t0 = time.perf_counter()
     policy_dir = run_dir / "policies"
-    train_policies(config, demos, policy_dir, workers or os.cpu_count() or 1, progress, log)
+    train_policies(config, demos, policy_dir, workers or os.cpu_count() or 1, progress, log, device)
     timings["train"] = time.perf_counter() - t0
     log(f"{len(jobs)} policies ready ({timings['train']:.0f} s) in {policy_dir}")
 

@@ -57,13 +57,14 @@ def training_waves(config: BenchmarkConfig, workers: int, cores: int) -> list[tu
     The jobs of a wave train side by side in up to ``workers`` processes: a job waits for the
     wave after the policy it adapts (``init_from``). On a small CPU two processes of one thread
     each do more optimizer steps together than one process on both threads
-    (``benchmarks/speed/training_side_by_side.py``). With DAgger (whose rollouts take the workers
-    themselves) or one worker, every wave is one job on the ``cores``. The waves depend on the
-    plan alone, not on which policies exist already, so a resumed run trains each policy on the
-    threads an uninterrupted run does (which decides its weights to the bit).
+    (``benchmarks/speed/training_side_by_side.py``). A shared policy that runs DAgger (whose
+    rollouts take the workers themselves) trains alone on the ``cores``, as every job does on one
+    worker; the others still train side by side. The waves depend on the plan alone, not on
+    which policies exist already, so a resumed run trains each policy on the threads an
+    uninterrupted run does (which decides its weights to the bit).
     """
     jobs, waves, done = policy_jobs(config), [], set()
-    parallel = 1 if config.dagger is not None else max(1, workers)
+    parallel = max(1, workers)
     while len(done) < len(jobs):
         ready = [
             j for j in jobs if (j.suite, j.name) not in done and (not j.init_from or (j.suite, j.init_from) in done)
@@ -72,10 +73,18 @@ def training_waves(config: BenchmarkConfig, workers: int, cores: int) -> list[tu
             raise ValueError(
                 f"policies {[j.name for j in jobs if (j.suite, j.name) not in done]} adapt ones not in the plan"
             )
-        for wave in [[j] for j in ready] if parallel == 1 else [ready]:
-            waves.append((wave, max(1, cores // min(parallel, len(wave)))))
+        alone = ready if parallel == 1 else [j for j in ready if runs_dagger(config, j)]
+        together = [j for j in ready if j not in alone]
+        waves += [([j], cores) for j in alone]
+        if together:
+            waves.append((together, max(1, cores // min(parallel, len(together)))))
         done |= {(j.suite, j.name) for j in ready}
     return waves
+
+
+def runs_dagger(config: BenchmarkConfig, job: PolicyJob) -> bool:
+    """Whether ``job`` runs DAgger after its BC training: the shared policies do, when the config has it."""
+    return config.dagger is not None and job.suite == SHARED
 
 
 def method_policies(training_gamma: float) -> list[tuple[str, float]]:
