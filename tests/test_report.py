@@ -346,6 +346,28 @@ def test_the_header_gives_the_elapsed_evaluation_time_not_a_sum_over_episodes(tm
     assert "- Evaluation time: not recorded" in write_report(run_dir).read_text()
 
 
+def test_the_report_sets_each_stage_s_estimate_beside_what_it_took_and_the_rates_behind_it():
+    rates = {
+        "demo": {"goal": 0.031},
+        "env_step": {"goal": 0.00068},
+        "train_step": {"tokens": {"1": 0.048}},
+        "eval_overhead": 0.00018,
+        "steered_overhead": 0.00022,
+        "slowdown": 1.21,
+        "train_device": "cpu",
+    }
+    seconds = {"demos": 60.0, "train": 300.0, "eval_low": 100.0, "eval_high": 400.0, "videos": 0.0}
+    timings = {"demos": 72.0, "train": 330.0, "eval": 420.0, "videos": 0.0}
+    meta = {"timings": {**timings, "estimate": {"workers": 2, "seconds": seconds, "rates": rates}}}
+    cost = section(render_report(episodes(1, 10, suite="goal"), meta), "## What the run cost")
+    assert "| demonstrations | 1.0 min | 1.2 min | 1.20 |" in cost
+    assert "| training (on cpu) | 5.0 min | 5.5 min | 1.10 |" in cost
+    assert "| evaluation | 1.7 min-6.7 min | 7.0 min | 1.05 of the high end, over the range |" in cost
+    assert "| videos | 0.0 min | 0.0 min | - |" in cost
+    assert "goal 0.68 ms" in cost and "tokens: 1 thread(s) 0.048 s" in cost and "1.21x as long as alone" in cost
+    assert "What the run cost" not in render_report(episodes(1, 10, suite="goal"), {"timings": {"eval": 2.0}})
+
+
 def test_report_wording_one_suite_nothing_steered_the_mask_token_and_typo():
     from rss_gym.benchmark import EvalRun
     from rss_gym.evaluation.rollouts import _error

@@ -1,10 +1,13 @@
 """What a benchmark run will cost on this machine, estimated before it starts.
 
 The plan (demonstrations, optimizer steps, episodes) comes from the config; the rates are
-measured here and now, in about 15 seconds: recorded expert demonstrations of each suite, a
+measured here and now, in about 25 seconds: recorded expert demonstrations of each suite, a
 spawned worker's start-up, the env's reset and step, the configured policy's build and training
 step at its batch, an evaluation step in the lockstep runner at the evaluation batch (plain and
-steered), and a video frame. Evaluation is given as a range, because an episode ends at
+steered), a video frame, and how much slower a process steps its env while every worker steps
+one (a machine's cores share caches and memory bandwidth, or are two hyperthreads of one core):
+the stages that keep every worker busy (demos, evaluation, policies training side by side) are
+estimated at that slowdown. Evaluation is given as a range, because an episode ends at
 success: from every episode as short as the expert's demonstration to every episode running to
 the step limit (an untrained or failing policy). The pipeline prints the estimate and records it in
 ``timings.json`` beside the measured stage times.
@@ -12,6 +15,7 @@ the step limit (an untrained or failing policy). The pipeline prints the estimat
 
 from __future__ import annotations
 
+import multiprocessing as mp
 import os
 import subprocess
 import sys
@@ -60,6 +64,8 @@ class Rates:
     policy_load: float  # every further policy of the process (the encoder's weights are cached)
     worker_start: float  # a spawned worker process importing torch, MuJoCo and the library
     frame: float  # rendering one video frame
+    slowdown: float  # how many times longer a process's work takes while every worker works (shared
+    #   caches and memory bandwidth, two hyperthreads of one core): demos, evaluation, side-by-side training
     train_device: str  # where the training step was timed, as the run trains: "cpu", or e.g. "cuda:0 (NVIDIA L4)"
 
 
@@ -183,6 +189,52 @@ def _policy_share(act, suite_name: str, batch: int, kwargs: dict) -> float:
     return _timed(lambda: act(obs_batch), 5) / batch
 
 
+def _expert_steps(suite_name: str, kwargs: dict, seen: dict, seconds: float, ready, steps) -> None:
+    """Step the suite's expert (episode after episode of task 0) for ``seconds`` after every
+    process has passed ``ready``, and put the number of env steps on ``steps``."""
+    torch.set_num_threads(1)
+    s = bench_suite(suite_name)
+    env = gym.make(s.env_id, **seen, **kwargs)
+    first = (lambda k: {"placement": k}) if is_libero(suite_name) else (lambda k: {"init_state": DEMO_INIT_OFFSET + k})
+    episode, count = 0, 0
+    obs, _ = env.reset(options={"task": 0, **first(episode)})
+    guide = expert(env)
+    guide.act(obs)  # the first call builds what the expert caches
+    ready.wait()
+    end = time.perf_counter() + seconds
+    while time.perf_counter() < end:
+        obs, _, terminated, truncated, info = env.step(guide.act(obs))
+        count += 1
+        if terminated or truncated or info.get("is_success"):
+            episode += 1
+            obs, _ = env.reset(options={"task": 0, **first(episode)})
+            guide = expert(env)
+    env.close()
+    steps.put(count)
+
+
+def _shared_slowdown(suite_name: str, kwargs: dict, seen: dict, workers: int, seconds: float = 1.5) -> float:
+    """How many times longer an expert's env step takes while ``workers`` processes step at once
+    than in one process alone, each process spawned as a worker is (1.0 for one worker)."""
+    if workers <= 1:
+        return 1.0
+    ctx = mp.get_context("spawn")  # MuJoCo's GL contexts do not survive fork
+
+    def steps_per_process(n: int) -> float:
+        ready, steps = ctx.Barrier(n), ctx.Queue()
+        procs = [
+            ctx.Process(target=_expert_steps, args=(suite_name, kwargs, seen, seconds, ready, steps)) for _ in range(n)
+        ]
+        for proc in procs:
+            proc.start()
+        counts = [steps.get() for _ in procs]
+        for proc in procs:
+            proc.join()
+        return float(np.mean(counts))
+
+    return max(1.0, steps_per_process(1) / steps_per_process(workers))
+
+
 def _worker_start() -> float:
     """The seconds a fresh interpreter takes to import what a spawned demo or evaluation worker imports."""
     start = time.perf_counter()
@@ -219,6 +271,8 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None, device: s
             env_step[name] = float(np.mean([r[2] for r in runs]))
             demo[name] = float(np.mean([_demo_seconds(name, t, config.demos.noise, kwargs, seen) for t in ends]))
         worker_start = _worker_start()
+        n_workers = workers or config.workers or os.cpu_count() or 1
+        slowdown = _shared_slowdown(suites[0], kwargs, seen, n_workers)
         frame, v = 0.0, config.videos
         if v and v.count:
             env = gym.make(bench_suite(v.suite).env_id, render_mode="rgb_array", render_size=(v.size, v.size))
@@ -239,7 +293,7 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None, device: s
         words = ["put", "the", "red", "cube", "on", "plate", "open", "drawer", "push", "bowl"]
         texts = [" ".join(rng.choice(words, 6)) for _ in range(64)]
         train_step: dict[str, dict[int, float]] = {}
-        waves = training_waves(config, workers or config.workers or os.cpu_count() or 1, os.cpu_count() or 1)
+        waves = training_waves(config, n_workers, os.cpu_count() or 1)
         for head, policy in policies.items():
             policy.state_encoder.fit(torch.randn(256, state_dim))
             policy.fit_text(texts)
@@ -284,7 +338,7 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None, device: s
             pool.close()
         return Rates(
             demo, env_step, reset, length, train_step, plain, steered_step, build, load, worker_start, frame,
-            device_name(train_device),
+            slowdown, device_name(train_device),
         )  # fmt: skip
     finally:
         torch.set_num_threads(threads)
@@ -301,11 +355,14 @@ def estimate_run(
     suites = demo_suites(jobs)
     per_suite = {s: len(bench_suite(s).tasks) * config.demos.episodes_per_task for s in suites}
     demo_steps = {s: n * rates.demo_length[s] for s, n in per_suite.items()}
-    demos_s = sum(n * rates.demo[s] for s, n in per_suite.items()) / workers + rates.worker_start
+    # Every stage that keeps the workers busy at once runs at the slowdown measured for that load.
+    shared = rates.slowdown if workers > 1 else 1.0
+    demos_s = sum(n * rates.demo[s] for s, n in per_suite.items()) / workers * shared + rates.worker_start
     train_s = rates.policy_build + len(jobs) * rates.policy_load
     for wave, threads in training_waves(config, workers, os.cpu_count() or 1):
         seconds = [j.steps * rates.train_step[j.head][threads] for j in wave]  # side by side in a wave
-        train_s += max(max(seconds), sum(seconds) / min(workers, len(wave)))
+        side_by_side = shared if len(wave) > 1 else 1.0
+        train_s += max(max(seconds), sum(seconds) / min(workers, len(wave))) * side_by_side
     dagger_s, dagger_steps = 0.0, 0
     if (d := config.dagger) is not None:  # rollouts to the step limit at worst, and the rounds' steps
         lockstep = d.to_config().num_envs  # rollouts sharing one policy call
@@ -335,7 +392,7 @@ def estimate_run(
         steps_max += n * su.max_episode_steps
     # A worker imports torch and the library, then loads the policies of its units (at worst all of them).
     startup = rates.worker_start + rates.policy_build + len({u.source for u in units}) * rates.policy_load
-    eval_low, eval_high = low / workers + startup, high / workers + startup
+    eval_low, eval_high = low / workers * shared + startup, high / workers * shared + startup
     v = config.videos
     videos_s = 0.0
     if v and v.count:

@@ -704,12 +704,72 @@ def render_report(
     for experiment, section in sections:
         if _shown(rows, meta, experiment):
             lines += section(rows, meta)
+    lines += _cost_section(meta)
     return "\n".join(lines).rstrip() + "\n"
 
 
 def _shown(rows: list[EpisodeRow], meta: dict, experiment: str) -> bool:
     """An experiment's table is shown if the run planned it or holds episodes of it."""
     return planned(meta, experiment) or bool(experiment_rows(rows, experiment))
+
+
+def _minutes(seconds: float) -> str:
+    return f"{seconds / 60:.1f} min"
+
+
+def _ratio(took: float, estimated: float) -> str:
+    return f"{took / estimated:.2f}" if estimated > 0 else "-"
+
+
+def _cost_section(meta: dict) -> list[str]:
+    """Each stage's estimate beside what it took, and the per-process rates the estimate was
+    made from (what a user scales from to size a run on other hardware)."""
+    timings = meta.get("timings") or {}
+    estimate = timings.get("estimate")
+    if not estimate or not all(k in timings for k in ("demos", "train", "eval")):
+        return []
+    est, rates = estimate["seconds"], estimate["rates"]
+    device = rates.get("train_device", "cpu")
+    lines = [
+        "## What the run cost",
+        "",
+        f"The estimate printed before the run, on {estimate['workers']} worker(s), beside what each stage took "
+        "(a resumed run's stages count its last session, but evaluation, which adds every session's).",
+        "",
+        "| stage | estimated | took | took / estimated |",
+        "|---|---:|---:|---:|",
+    ]
+    for stage, label in (("demos", "demonstrations"), ("train", f"training (on {device})")):
+        lines.append(
+            f"| {label} | {_minutes(est[stage])} | {_minutes(timings[stage])} | {_ratio(timings[stage], est[stage])} |"
+        )
+    low, high, took = est["eval_low"], est["eval_high"], timings["eval"]
+    where = "within the range" if low <= took <= high else ("under the range" if took < low else "over the range")
+    lines.append(
+        f"| evaluation | {_minutes(low)}-{_minutes(high)} | {_minutes(took)} | {_ratio(took, high)} of the high end, {where} |"
+    )
+    if "videos" in timings:
+        lines.append(
+            f"| videos | {_minutes(est['videos'])} | {_minutes(timings['videos'])} | {_ratio(timings['videos'], est['videos'])} |"
+        )
+    demo = ", ".join(f"{s} {v:.3f} s" for s, v in rates["demo"].items())
+    step = ", ".join(f"{s} {v * 1000:.2f} ms" for s, v in rates["env_step"].items())
+    train = "; ".join(
+        f"{head}: " + ", ".join(f"{t} thread(s) {v:.3f} s" for t, v in by_threads.items())
+        for head, by_threads in rates["train_step"].items()
+    )
+    lines += [
+        "",
+        "Rates measured before the run, one process each:",
+        "",
+        f"- a recorded demonstration: {demo}",
+        f"- an env step: {step}; the policy's share of an evaluation step {rates['eval_overhead'] * 1000:.2f} ms "
+        f"(steered {rates['steered_overhead'] * 1000:.2f} ms)",
+        f"- an optimizer step on {device}: {train}",
+    ]
+    if "slowdown" in rates:
+        lines.append(f"- with every worker busy, a process's work takes {rates['slowdown']:.2f}x as long as alone")
+    return lines + [""]
 
 
 def _cells_section(rows: list[EpisodeRow]) -> list[str]:
