@@ -220,6 +220,10 @@ def test_compare_puts_runs_side_by_side_with_each_change_from_its_own_base(tmp_p
     shares = text.split("## The instruction's share of the output")[1].split("##")[0]
     assert "| a | gaussian, learned null | +RAS | 0.250 | 0.250 |" in shares and "| b |" not in shares
     assert "- a (gaussian, learned null): Blank (100% of episodes)" in text
+    per_suite = text.split("## Per suite: the base with and without the instruction")[1].split("\n## ")[0]
+    # a's spatial: base Origin 10/20, Blank 2/20; +RAS 18/20 against the base's Origin cells
+    assert "| a | gaussian, learned null | spatial | 50.0% [30-70] | 10.0% [3-30] | +40.0 [" in per_suite
+    assert per_suite.count("| - | 0.250 |") == 2 and "| b | flow (H 8, k 4), untrained null | goal |" in per_suite
 
     out = tmp_path / "compare.md"
     runner = CliRunner()

@@ -137,6 +137,40 @@ def share_table(runs: Sequence[Run]) -> list[str]:
     return lines + [""] if found else []
 
 
+def _change(rows: list[EpisodeRow], base: list[EpisodeRow]) -> str:
+    c = compare(rows, base)
+    if not (c.control.n and c.treated.n):
+        return "-"
+    lo, hi = c.interval
+    return f"{100 * c.difference:+.1f} [{100 * lo:+.1f}, {100 * hi:+.1f}]"
+
+
+def per_suite_table(runs: Sequence[Run]) -> list[str]:
+    """Per run and suite, what the base does with the instruction (Origin) and without it (Blank:
+    the scene's prior alone), +RAS's and +MCSI's change from that base on Table 1, and the
+    instruction's share of +RAS's output."""
+    lines = [
+        "| run | regime | suite | base, Origin | base, Blank | +RAS - base | +MCSI - base | instruction share (+RAS) |",
+        "|---|---|---|---:|---:|---:|---:|---:|",
+    ]
+    for run in runs:
+        rows = method_rows(run.rows, "destructive", run.meta)
+        for suite in ordered((r.suite for r in rows), all_suites()):
+            by_method = group_by([r for r in rows if r.suite == suite], lambda r: r.method)
+            base = by_method.get("base", [])
+            column = group_by(base, lambda r: r.perturbation)
+            ras = [r for r in by_method.get("+RAS", []) if "instruction_share" in r.measures]
+            cells = [
+                _cell(column.get("Origin", []), None),
+                _cell(column.get("Blank", []), None),
+                _change(by_method.get("+RAS", []), base),
+                _change(by_method.get("+MCSI", []), base),
+                f"{mean_measure(ras, 'instruction_share'):.3f}" if ras else "-",
+            ]
+            lines.append(f"| {run.name} | {run.regime} | {suite} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
 def null_inputs(runs: Sequence[Run]) -> list[str]:
     """Per run, the perturbations whose instruction reached the policy as its null in every call."""
     lines = []
@@ -192,6 +226,14 @@ def render_comparison(runs: Sequence[Run], against: Run | None = None) -> str:
     columns = list(dict.fromkeys(c for run in runs for c in perturbation_columns(run.rows, run.meta, "destructive")))
     if "Origin" in columns:
         lines += ["## Origin, all suites pooled", "", *methods_table(runs, column="Origin")]
+    lines += [
+        "## Per suite: the base with and without the instruction, and the methods against it",
+        "",
+        "Blank success is the scene's prior alone (the instruction removed); the changes are on all of "
+        "Table 1's episodes of the suite.",
+        "",
+        *per_suite_table(runs),
+    ]
     lines += suite_tables(runs, "##")
     if gamma := gamma_table(runs):
         lines += ["## Steering-coefficient ablation", "", "Pooled over the ablation's perturbations.", "", *gamma]
