@@ -390,6 +390,10 @@ def test_training_waves_put_independent_policies_side_by_side_and_adapted_ones_a
     assert sorted(place) == sorted((j.suite, j.name) for j in policy_jobs(tiny))
     adapted = [j for j in policy_jobs(tiny) if j.init_from]
     assert adapted and all(place[(j.suite, j.name)] > place[(j.suite, j.init_from)] for j in adapted)
+    # with DAgger, only the shared policies (which run it) train alone; a suite's own still side by side
+    dagger_waves = training_waves(dataclasses.replace(tiny, dagger=Dagger(1, 1, 10, "retrain", 0.5, 0.5)), 2, 2)
+    assert all(len(w) == 1 and t == 2 for w, t in dagger_waves if any(j.suite == "all" for j in w))
+    assert any(len(w) > 1 and t == 1 for w, t in dagger_waves)
 
 
 def test_a_policy_of_a_wave_trained_again_alone_comes_out_to_the_same_bytes(tmp_path):
