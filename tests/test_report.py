@@ -363,7 +363,7 @@ def test_the_report_sets_each_stage_s_estimate_beside_what_it_took_and_the_rates
     assert "| demonstrations | 1.0 min | 1.2 min | 1.20 |" in cost
     assert "| training (on cpu) | 5.0 min | 5.5 min | 1.10 |" in cost
     assert "| evaluation | 1.7 min-6.7 min | 7.0 min | 1.05 of the high end, over the range |" in cost
-    assert "| videos | 0.0 min | 0.0 min | - |" in cost
+    assert "| videos |" not in cost  # nothing filmed
     assert "goal 0.68 ms" in cost and "tokens: 1 thread(s) 0.048 s" in cost and "1.21x as long as alone" in cost
     assert "What the run cost" not in render_report(episodes(1, 10, suite="goal"), {"timings": {"eval": 2.0}})
 

@@ -357,7 +357,8 @@ def estimate_run(
     demo_steps = {s: n * rates.demo_length[s] for s, n in per_suite.items()}
     # Every stage that keeps the workers busy at once runs at the slowdown measured for that load.
     shared = rates.slowdown if workers > 1 else 1.0
-    demos_s = sum(n * rates.demo[s] for s, n in per_suite.items()) / workers * shared + rates.worker_start
+    # each suite's demonstrations are collected by a pool of its own, which starts its workers
+    demos_s = sum(n * rates.demo[s] for s, n in per_suite.items()) / workers * shared + rates.worker_start * len(suites)
     train_s = rates.policy_build + len(jobs) * rates.policy_load
     for wave, threads in training_waves(config, workers, os.cpu_count() or 1):
         seconds = [j.steps * rates.train_step[j.head][threads] for j in wave]  # side by side in a wave

@@ -748,7 +748,7 @@ def _cost_section(meta: dict) -> list[str]:
     lines.append(
         f"| evaluation | {_minutes(low)}-{_minutes(high)} | {_minutes(took)} | {_ratio(took, high)} of the high end, {where} |"
     )
-    if "videos" in timings:
+    if est.get("videos") or timings.get("videos", 0.0) >= 1.0:  # a run that filmed nothing has no videos row
         lines.append(
             f"| videos | {_minutes(est['videos'])} | {_minutes(timings['videos'])} | {_ratio(timings['videos'], est['videos'])} |"
         )

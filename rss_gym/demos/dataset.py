@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from rss_gym.demos.hdf5 import Demo, read_demos
-from rss_gym.demos.heap import keep_large_arrays_on_mmap, release_freed_memory
+from rss_gym.demos.heap import large_arrays_on_mmap, release_freed_memory
 
 
 class DemoDataset:
@@ -35,23 +35,23 @@ class DemoDataset:
         if action_horizon < 1:
             raise ValueError(f"action_horizon must be >= 1, got {action_horizon}")
         paths = [path] if isinstance(path, (str, Path)) else list(path)
-        keep_large_arrays_on_mmap()  # each demo's arrays, once copied into obs below, go back to the OS
-        self.demos = [
-            d for p in paths for d in read_demos(p, split, obs_keys) if tasks is None or d.task_index in tasks
-        ]
-        if max_per_task is not None:  # the first demos of each task, e.g. for few-shot adaptation
-            counts: dict[str, int] = {}
-            kept = []
-            for d in self.demos:
-                counts[d.task_id] = counts.get(d.task_id, 0) + 1
-                if counts[d.task_id] <= max_per_task:
-                    kept.append(d)
-            self.demos = kept
-        if not self.demos:
-            raise ValueError(f"no demos in {path} for split={split!r}, tasks={tasks}")
-        self.obs_keys, self.horizon = obs_keys, action_horizon
-        self.obs = {k: _stack(self.demos, k) for k in obs_keys}
-        release_freed_memory()
+        with large_arrays_on_mmap():  # each demo's arrays, once copied into obs below, go back to the OS
+            self.demos = [
+                d for p in paths for d in read_demos(p, split, obs_keys) if tasks is None or d.task_index in tasks
+            ]
+            if max_per_task is not None:  # the first demos of each task, e.g. for few-shot adaptation
+                counts: dict[str, int] = {}
+                kept = []
+                for d in self.demos:
+                    counts[d.task_id] = counts.get(d.task_id, 0) + 1
+                    if counts[d.task_id] <= max_per_task:
+                        kept.append(d)
+                self.demos = kept
+            if not self.demos:
+                raise ValueError(f"no demos in {path} for split={split!r}, tasks={tasks}")
+            self.obs_keys, self.horizon = obs_keys, action_horizon
+            self.obs = {k: _stack(self.demos, k) for k in obs_keys}
+            release_freed_memory()
         self.index = np.array([(i, t) for i, d in enumerate(self.demos) for t in range(len(d.actions))])
 
     def __len__(self) -> int:
