@@ -9,6 +9,9 @@ import pytest
 
 from rss_gym.demos import read_demos
 
+# the robot's state under robosuite's low-dimensional keys, recorded beside the observation
+ROBOT = {"robot0_eef_pos", "robot0_eef_quat", "robot0_gripper_qpos", "robot0_gripper_qvel"}
+
 
 @pytest.fixture(scope="module")
 def collected(camera_demos):
@@ -32,7 +35,9 @@ def test_the_file_has_robomimics_layout(collected):
             g = data[name]
             n = g.attrs["num_samples"]
             assert set(g) >= {"obs", "next_obs", "actions", "rewards", "dones", "states"}
-            assert set(g["obs"]) == set(g["next_obs"]) == {"state", "agentview_image", "robot0_eye_in_hand_image"}
+            assert (
+                set(g["obs"]) == set(g["next_obs"]) == {"state", "agentview_image", "robot0_eye_in_hand_image", *ROBOT}
+            )
             assert g["obs/agentview_image"].shape == (n, 32, 32, 3) and g["obs/agentview_image"].dtype == np.uint8
             assert g["actions"].shape == (n, 4) and g["states"].shape[0] == n and g["dones"][-1]
             # next_obs is obs one step on
@@ -71,7 +76,7 @@ def test_older_files_still_load(tmp_path, collected):
     new, before = read_demos(collected), read_demos(old)
     assert [d.instruction for d in new] == [d.instruction for d in before]
     for a, b in zip(new, before, strict=True):
-        assert set(a.obs) == {"state", "image", "wrist_image"} and set(b.obs) == {"state", "image"}
+        assert set(a.obs) == {"state", "image", "wrist_image", *ROBOT} and set(b.obs) == {"state", "image"}
         assert np.array_equal(a.obs["image"], b.obs["image"]) and np.array_equal(a.actions, b.actions)
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from rss_gym.envs.libero.expert import LIBERO_EXPERT_REVISION
 from rss_gym.envs.libero.object_state import object_layout  # hf-libero is imported only when used
 from rss_gym.envs.libero.suites import suite_tasks
 from rss_gym.envs.scripted_expert import EXPERT_REVISION
@@ -54,8 +55,6 @@ def expert_revision(names: list[str] | tuple[str, ...]) -> int:
     """The revision of the scripted experts that make these suites' demonstrations (all of one
     kind): LIBERO's expert has its own."""
     if any(is_libero(n) for n in names):
-        from rss_gym.envs.libero.expert import LIBERO_EXPERT_REVISION
-
         return LIBERO_EXPERT_REVISION
     return EXPERT_REVISION
 

@@ -3,11 +3,11 @@
 The plan (demonstrations, optimizer steps, episodes) comes from the config; the rates are
 measured here and now, in about 25 seconds: recorded expert demonstrations of each suite, a
 spawned worker's start-up, the env's reset and step, the configured policy's build and training
-step at its batch, an evaluation step in the lockstep runner at the evaluation batch (plain and
-steered), a video frame, and how much slower a process steps its env while every worker steps
-one (a machine's cores share caches and memory bandwidth, or are two hyperthreads of one core):
-the stages that keep every worker busy (demos, evaluation, policies training side by side) are
-estimated at that slowdown. Evaluation is given as a range, because an episode ends at
+step at its batch (with the other jobs of its wave training beside it, as the run trains them),
+an evaluation step in the lockstep runner at the evaluation batch (plain and steered), a video
+frame, and how much slower a process steps its env while every worker steps one (a machine's
+cores share caches and memory bandwidth, or are two hyperthreads of one core): demos and
+evaluation, which keep every worker busy, are estimated at that slowdown. Evaluation is given as a range, because an episode ends at
 success: from every episode as short as the expert's demonstration to every episode running to
 the step limit (an untrained or failing policy). The pipeline prints the estimate and records it in
 ``timings.json`` beside the measured stage times.
@@ -21,6 +21,7 @@ import subprocess
 import sys
 import time
 from collections import Counter
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 
 import gymnasium as gym
@@ -235,6 +236,71 @@ def _shared_slowdown(suite_name: str, kwargs: dict, seen: dict, workers: int, se
     return max(1.0, steps_per_process(1) / steps_per_process(workers))
 
 
+def _training_step(policy, config: BenchmarkConfig, state_dim: int, action_dim: int, device: torch.device):
+    """One optimizer step of ``policy`` on ``device`` at the run's batch, on random inputs of the
+    demonstrations' shapes (its normalizer and instruction table fitted first)."""
+    t, rng = config.train, np.random.default_rng(0)
+    words = ["put", "the", "red", "cube", "on", "plate", "open", "drawer", "push", "bowl"]
+    texts = [" ".join(rng.choice(words, 6)) for _ in range(64)]
+    policy.state_encoder.fit(torch.randn(256, state_dim))
+    policy.fit_text(texts)
+    policy.to(device)  # where the run trains (the caller moves it back to the CPU, where evaluation runs)
+    opt = torch.optim.AdamW([q for q in policy.parameters() if q.requires_grad], lr=1e-4)
+    n = max(t.batch_size, t.mcsi_batch_size * max(1, t.mcsi_draws))
+    obs = {"state": torch.randn(n, state_dim), "instruction": [texts[i % 64] for i in range(n)]}
+    for key in policy.camera_encoders:  # a VLA's cameras: images as the demonstrations hold them
+        obs[key] = torch.as_tensor(rng.integers(0, 256, (n, *policy.config.image_size, 3), dtype=np.uint8))
+    obs = {k: v.to(device) if isinstance(v, torch.Tensor) else v for k, v in obs.items()}
+    actions = (torch.rand(n, policy.config.horizon, action_dim) * 2 - 1).to(device)  # (batch, horizon, action)
+    policy.train()
+
+    def step():
+        loss = policy.loss(obs, actions).float().mean()
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        if device.type == "cuda":
+            torch.cuda.synchronize(device)
+
+    return step
+
+
+def _train_until(cfg, config: BenchmarkConfig, state_dim: int, action_dim: int, threads: int, device: str, ready, stop):
+    """Train a policy built from ``cfg`` until ``stop`` is set, from when every process has passed
+    ``ready``: the load of a job training beside the one timed."""
+    torch.set_num_threads(threads)
+    step = _training_step(build_policy(cfg), config, state_dim, action_dim, torch.device(device))
+    step()
+    ready.wait()
+    while not stop.is_set():
+        step()
+
+
+@contextmanager
+def _training_beside(
+    count: int, cfg, config: BenchmarkConfig, state_dim: int, action_dim: int, threads: int, device: str
+):
+    """Within the block, ``count`` spawned processes train the same policy on ``threads`` threads
+    each, as the jobs of a wave train side by side (they share the caches, the memory bandwidth
+    and a GPU): a step timed in the block is a step as the run takes it."""
+    if count < 1:
+        yield
+        return
+    ctx = mp.get_context("spawn")
+    ready, stop = ctx.Barrier(count + 1), ctx.Event()
+    args = (cfg, config, state_dim, action_dim, threads, device, ready, stop)
+    procs = [ctx.Process(target=_train_until, args=args, daemon=True) for _ in range(count)]
+    for proc in procs:
+        proc.start()
+    try:
+        ready.wait()
+        yield
+    finally:
+        stop.set()
+        for proc in procs:
+            proc.join()
+
+
 def _worker_start() -> float:
     """The seconds a fresh interpreter takes to import what a spawned demo or evaluation worker imports."""
     start = time.perf_counter()
@@ -279,7 +345,7 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None, device: s
             env.reset(seed=0)
             frame = _timed(env.render, 3)
             env.close()
-        t, batch = config.train, config.eval.batch
+        batch = config.eval.batch
         env = gym.make(bench_suite(suites[0]).env_id, **seen, **kwargs)
         state_dim, action_dim = env.observation_space["state"].shape[0], env.action_space.shape[0]
         env.close()
@@ -289,39 +355,17 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None, device: s
             policies[head] = build_policy(policy_config(config, head, state_dim, action_dim))
             builds.append(time.perf_counter() - start)
         build, load = builds[0], float(np.median(builds[1:]))
-        rng = np.random.default_rng(0)
-        words = ["put", "the", "red", "cube", "on", "plate", "open", "drawer", "push", "bowl"]
-        texts = [" ".join(rng.choice(words, 6)) for _ in range(64)]
         train_step: dict[str, dict[int, float]] = {}
         waves = training_waves(config, n_workers, os.cpu_count() or 1)
         for head, policy in policies.items():
-            policy.state_encoder.fit(torch.randn(256, state_dim))
-            policy.fit_text(texts)
-            policy.to(train_device)  # where the run trains (and back to the CPU below, where evaluation runs)
-            opt = torch.optim.AdamW([q for q in policy.parameters() if q.requires_grad], lr=1e-4)
-            n = max(t.batch_size, t.mcsi_batch_size * max(1, t.mcsi_draws))
-            obs = {"state": torch.randn(n, state_dim), "instruction": [texts[i % 64] for i in range(n)]}
-            for key in policy.camera_encoders:  # a VLA's cameras: images as the demonstrations hold them
-                size = policy.config.image_size
-                obs[key] = torch.as_tensor(rng.integers(0, 256, (n, *size, 3), dtype=np.uint8))
-            obs = {k: v.to(train_device) if isinstance(v, torch.Tensor) else v for k, v in obs.items()}
-            actions = (torch.rand(n, policy.config.horizon, action_dim) * 2 - 1).to(
-                train_device
-            )  # (batch, horizon, action)
-
-            def step(policy=policy, opt=opt, obs=obs, actions=actions):
-                loss = policy.loss(obs, actions).float().mean()
-                opt.zero_grad(set_to_none=True)
-                loss.backward()
-                opt.step()
-                if train_device.type == "cuda":
-                    torch.cuda.synchronize(train_device)
-
-            policy.train()
+            cfg = policy_config(config, head, state_dim, action_dim)
+            step = _training_step(policy, config, state_dim, action_dim, train_device)
             train_step[head] = {}
             for n in sorted({t for wave, t in waves if any(j.head == head for j in wave)}):
                 torch.set_num_threads(n)  # as the plan trains it: alone on the cores, or side by side
-                train_step[head][n] = _timed(step, 3)
+                beside = max(len(w) for w, t in waves if t == n and any(j.head == head for j in w)) - 1
+                with _training_beside(beside, cfg, config, state_dim, action_dim, n, str(train_device)):
+                    train_step[head][n] = _timed(step, 3)
             policy.to("cpu")
         torch.set_num_threads(1)
         policy = next(iter(policies.values())).eval()
@@ -355,15 +399,15 @@ def estimate_run(
     suites = demo_suites(jobs)
     per_suite = {s: len(bench_suite(s).tasks) * config.demos.episodes_per_task for s in suites}
     demo_steps = {s: n * rates.demo_length[s] for s, n in per_suite.items()}
-    # Every stage that keeps the workers busy at once runs at the slowdown measured for that load.
+    # Demos and evaluation keep every worker busy at once: they run at the slowdown measured for that
+    # load (a training step is timed with its wave's other jobs training beside it).
     shared = rates.slowdown if workers > 1 else 1.0
     # each suite's demonstrations are collected by a pool of its own, which starts its workers
     demos_s = sum(n * rates.demo[s] for s, n in per_suite.items()) / workers * shared + rates.worker_start * len(suites)
     train_s = rates.policy_build + len(jobs) * rates.policy_load
     for wave, threads in training_waves(config, workers, os.cpu_count() or 1):
         seconds = [j.steps * rates.train_step[j.head][threads] for j in wave]  # side by side in a wave
-        side_by_side = shared if len(wave) > 1 else 1.0
-        train_s += max(max(seconds), sum(seconds) / min(workers, len(wave))) * side_by_side
+        train_s += max(max(seconds), sum(seconds) / min(workers, len(wave)))
     dagger_s, dagger_steps = 0.0, 0
     if (d := config.dagger) is not None:  # rollouts to the step limit at worst, and the rounds' steps
         lockstep = d.to_config().num_envs  # rollouts sharing one policy call
