@@ -53,17 +53,22 @@ def _pct(x: float) -> str:
     return f"{100 * x:.1f}%"
 
 
+def _change(rows: list[EpisodeRow], base: list[EpisodeRow]) -> str:
+    c = compare(rows, base)
+    if not (c.control.n and c.treated.n):
+        return "-"
+    lo, hi = c.interval
+    return f"{100 * c.difference:+.1f} [{100 * lo:+.1f}, {100 * hi:+.1f}]"
+
+
 def _cell(rows: list[EpisodeRow], base: list[EpisodeRow] | None) -> str:
     t = tally(rows)
     if not t.n:
         return "-"
     low, high = t.interval
     text = f"{_pct(t.rate)} [{100 * low:.0f}-{100 * high:.0f}]"
-    if base is not None:
-        c = compare(rows, base)
-        if c.control.n and c.treated.n:
-            lo, hi = c.interval
-            text += f" ({100 * c.difference:+.1f} [{100 * lo:+.1f}, {100 * hi:+.1f}])"
+    if base is not None and (change := _change(rows, base)) != "-":
+        text += f" ({change})"
     return text
 
 
@@ -135,14 +140,6 @@ def share_table(runs: Sequence[Run]) -> list[str]:
             cells = [f"{mean_measure(by_suite[s], 'instruction_share'):.3f}" if s in by_suite else "-" for s in suites]
             lines.append(f"| {run.name} | {run.regime} | {method} | " + " | ".join(cells) + " |")
     return lines + [""] if found else []
-
-
-def _change(rows: list[EpisodeRow], base: list[EpisodeRow]) -> str:
-    c = compare(rows, base)
-    if not (c.control.n and c.treated.n):
-        return "-"
-    lo, hi = c.interval
-    return f"{100 * c.difference:+.1f} [{100 * lo:+.1f}, {100 * hi:+.1f}]"
 
 
 def per_suite_table(runs: Sequence[Run]) -> list[str]:

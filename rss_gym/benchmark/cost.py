@@ -7,9 +7,9 @@ step at its batch (with the other jobs of its wave training beside it, as the ru
 an evaluation step in the lockstep runner at the evaluation batch (plain and steered), a video
 frame, and how much slower a process steps its env while every worker steps one (a machine's
 cores share caches and memory bandwidth, or are two hyperthreads of one core): demos and
-evaluation, which keep every worker busy, are estimated at that slowdown. Evaluation is given as a range, because an episode ends at
-success: from every episode as short as the expert's demonstration to every episode running to
-the step limit (an untrained or failing policy). The pipeline prints the estimate and records it in
+evaluation, which keep every worker busy, are estimated at that slowdown. Evaluation is given
+as a range, because an episode ends at success: from every episode as short as the expert's
+demonstration to every episode running to the step limit (an untrained or failing policy). The pipeline prints the estimate and records it in
 ``timings.json`` beside the measured stage times.
 """
 
@@ -65,8 +65,8 @@ class Rates:
     policy_load: float  # every further policy of the process (the encoder's weights are cached)
     worker_start: float  # a spawned worker process importing torch, MuJoCo and the library
     frame: float  # rendering one video frame
-    slowdown: float  # how many times longer a process's work takes while every worker works (shared
-    #   caches and memory bandwidth, two hyperthreads of one core): demos, evaluation, side-by-side training
+    slowdown: float  # how many times longer an env step takes while every worker steps one (shared
+    #   caches and memory bandwidth, two hyperthreads of one core): applied to demos and evaluation
     train_device: str  # where the training step was timed, as the run trains: "cpu", or e.g. "cuda:0 (NVIDIA L4)"
 
 
@@ -137,13 +137,18 @@ def _demo_job(suite_name: str, task: int, k: int, noise: float, kwargs: dict, se
     return DemoJob(suite_name, task, DEMO_INIT_OFFSET + k, noise=noise, env_kwargs=frozen_env_kwargs(kwargs), **seen)
 
 
+def _demo_start(suite_name: str, k: int) -> dict:
+    """The reset options of demonstration ``k``'s start: a LIBERO placement draw, or a Tabletop
+    initial state past the evaluation's."""
+    return {"placement": k} if is_libero(suite_name) else {"init_state": DEMO_INIT_OFFSET + k}
+
+
 def _expert_episode(suite_name: str, task: int, kwargs: dict, seen: dict) -> tuple[int, float, float]:
     """One expert episode: its length, its reset's seconds and the median seconds of an env step."""
     s = bench_suite(suite_name)
     env = gym.make(s.env_id, **seen, **kwargs)
     start = time.perf_counter()
-    first = {"placement": 0} if is_libero(suite_name) else {"init_state": DEMO_INIT_OFFSET}
-    obs, _ = env.reset(options={"task": task, **first})
+    obs, _ = env.reset(options={"task": task, **_demo_start(suite_name, 0)})
     reset = time.perf_counter() - start
     guide = expert(env)
     steps = []
@@ -196,9 +201,8 @@ def _expert_steps(suite_name: str, kwargs: dict, seen: dict, seconds: float, rea
     torch.set_num_threads(1)
     s = bench_suite(suite_name)
     env = gym.make(s.env_id, **seen, **kwargs)
-    first = (lambda k: {"placement": k}) if is_libero(suite_name) else (lambda k: {"init_state": DEMO_INIT_OFFSET + k})
     episode, count = 0, 0
-    obs, _ = env.reset(options={"task": 0, **first(episode)})
+    obs, _ = env.reset(options={"task": 0, **_demo_start(suite_name, episode)})
     guide = expert(env)
     guide.act(obs)  # the first call builds what the expert caches
     ready.wait()
@@ -208,7 +212,7 @@ def _expert_steps(suite_name: str, kwargs: dict, seen: dict, seconds: float, rea
         count += 1
         if terminated or truncated or info.get("is_success"):
             episode += 1
-            obs, _ = env.reset(options={"task": 0, **first(episode)})
+            obs, _ = env.reset(options={"task": 0, **_demo_start(suite_name, episode)})
             guide = expert(env)
     env.close()
     steps.put(count)
