@@ -38,7 +38,7 @@ def large_arrays_on_mmap() -> Iterator[None]:
     OS when freed; after it, the thresholds are glibc's ceilings for its own raised ones (32 MiB to
     mmap, 64 MiB to trim), where a process's allocator settles, so that later work reuses its heap
     (left at 128 KiB, every training batch's tensors were mapped and unmapped: a state policy's
-    step took about 1.3x as long). Nothing to do on other C libraries."""
+    run trained 722 s against 408 estimated). Nothing to do on other C libraries."""
     libc = _glibc()
     if libc is not None:
         libc.mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD)
