@@ -19,6 +19,7 @@ from rss_gym.benchmark import EvalRun, load_config, run_benchmark, run_eval
 from rss_gym.benchmark.compare import Run, render_comparison
 from rss_gym.benchmark.cost import estimate_run
 from rss_gym.benchmark.packaged import packaged_config
+from rss_gym.benchmark.pipeline import cached_suites
 from rss_gym.benchmark.report import write_report
 from rss_gym.demos import collect_demos
 from rss_gym.demos.lerobot import export_lerobot
@@ -439,10 +440,10 @@ def benchmark(preset, config_path, name, runs, resume, backend, address, workers
         resolve_device(device)
     except ValueError as e:
         raise click.BadParameter(str(e), param_hint="--device") from None
-    if estimate:
-        click.echo(estimate_run(config, device=device).describe())
-        return
     run_dir = Path(runs) / (name or config.name or config.preset)
+    if estimate:
+        click.echo(estimate_run(config, device=device, cached=cached_suites(config, run_dir)).describe())
+        return
     report = run_benchmark(
         config, run_dir, resume=resume, backend=backend, address=address, log=click.echo, device=device
     )

@@ -545,6 +545,15 @@ def test_estimate_prints_the_plan_and_runs_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_the_estimate_of_a_run_whose_demos_are_on_disk_counts_no_time_for_them(tiny_run, tmp_path):
+    fresh = finish(cli("benchmark", "--config", str(TINY), "--name", "planned", "--runs", str(tmp_path), "--estimate"))
+    assert "(goal in the cache)" not in fresh and "demos 0 s," not in fresh
+    # the tiny run kept its demos in its own folder: the same plan there collects nothing
+    again = finish(cli("benchmark", "--config", str(TINY), "--name", "tiny", "--runs", str(tiny_run.parent), "--estimate"))
+    assert "demos 0 s (goal in the cache)," in again
+    assert again.split("\n")[0] == fresh.split("\n")[0]  # the same plan
+
+
 def test_eval_with_a_guard_runs_guarded_ras_as_its_own_method_of_the_checkpoints_training(tiny_run, tmp_path):
     """``rss-gym eval --guard`` (guarded RAS as a method of its own): an MCSI checkpoint's steered rows
     are "+guarded RAS & MCSI", keyed apart from plain RAS, steered differently from it, and

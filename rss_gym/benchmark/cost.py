@@ -21,6 +21,7 @@ import subprocess
 import sys
 import time
 from collections import Counter
+from collections.abc import Collection
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 
@@ -76,6 +77,7 @@ class Estimate:
 
     workers: int
     demos: int
+    cached: list[str]  # the suites whose demonstrations are on disk already
     demo_steps: int
     train_steps: int
     policies: int
@@ -99,10 +101,11 @@ class Estimate:
 
     def describe(self) -> str:
         s, m = self.seconds, _minutes
+        cached = f" ({', '.join(self.cached)} in the cache)" if self.cached else ""
         return (
             f"plan: {self.demos:,} demonstrations, {self.policies} policies ({self.train_steps:,} optimizer steps), "
             f"{self.episodes:,} episodes (at most {self.eval_steps_max:,} env steps)\n"
-            f"estimate on this machine, {self.workers} worker(s): demos {m(s['demos'])}, "
+            f"estimate on this machine, {self.workers} worker(s): demos {m(s['demos'])}{cached}, "
             f"training {m(s['train'])} on {self.rates.train_device}, "
             f"evaluation {m(s['eval_low'])}-{m(s['eval_high'])} (every episode as short as the expert's .. "
             f"every episode to its step limit), videos {m(s['videos'])}; total {m(self.low)}-{m(self.high)}\n"
@@ -393,10 +396,15 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None, device: s
 
 
 def estimate_run(
-    config: BenchmarkConfig, workers: int | None = None, rates: Rates | None = None, device: str = "auto"
+    config: BenchmarkConfig,
+    workers: int | None = None,
+    rates: Rates | None = None,
+    device: str = "auto",
+    cached: Collection[str] = (),
 ) -> Estimate:
     """The plan of ``config`` and its estimated time on ``workers`` processes (default: one per
-    core), its policies training on ``device``."""
+    core), its policies training on ``device``; the demonstrations of the suites ``cached`` are
+    on disk already and take no time."""
     workers = workers or config.workers or os.cpu_count() or 1
     rates = rates or measure_rates(config, workers, device)
     jobs = policy_jobs(config)
@@ -407,7 +415,8 @@ def estimate_run(
     # load (a training step is timed with its wave's other jobs training beside it).
     shared = rates.slowdown if workers > 1 else 1.0
     # each suite's demonstrations are collected by a pool of its own, which starts its workers
-    demos_s = sum(n * rates.demo[s] for s, n in per_suite.items()) / workers * shared + rates.worker_start * len(suites)
+    collected = {s: n for s, n in per_suite.items() if s not in cached}
+    demos_s = sum(n * rates.demo[s] for s, n in collected.items()) / workers * shared + rates.worker_start * len(collected)
     train_s = rates.policy_build + len(jobs) * rates.policy_load
     for wave, threads in training_waves(config, workers, os.cpu_count() or 1):
         seconds = [j.steps * rates.train_step[j.head][threads] for j in wave]  # side by side in a wave
@@ -450,6 +459,7 @@ def estimate_run(
     return Estimate(
         workers=workers,
         demos=sum(per_suite.values()),
+        cached=sorted(set(per_suite) & set(cached)),
         demo_steps=int(sum(demo_steps.values())),
         train_steps=sum(j.steps for j in jobs) + dagger_steps,
         policies=len(jobs),

@@ -38,7 +38,7 @@ from rss_gym.benchmark.plan import (
 from rss_gym.benchmark.report import write_report
 from rss_gym.benchmark.run_files import atomic_json, atomic_text, versions
 from rss_gym.benchmark.videos import side_by_side
-from rss_gym.demos import cached_demos
+from rss_gym.demos import cached_demos, demos_in_cache
 from rss_gym.demos.dataset import DemoDataset
 from rss_gym.evaluation.execution import execute, exit_with_parent
 from rss_gym.evaluation.labels import PERTURBATION_LABELS, perturbation_spec
@@ -102,11 +102,21 @@ def prepare_run(run_dir: Path, config: BenchmarkConfig, resume: bool) -> dict:
 
 def demos_for(suite: str, config: BenchmarkConfig, run_dir: Path, workers: int | None, progress: bool) -> Path:
     """The suite's demonstrations: reused from the cache (or the run) when present, else collected."""
+    return cached_demos(**_demo_request(suite, config, run_dir), workers=workers, progress=progress)
+
+
+def cached_suites(config: BenchmarkConfig, run_dir: Path) -> set[str]:
+    """The suites of the plan whose demonstrations are already in the cache (or the run)."""
+    suites = demo_suites(policy_jobs(config))
+    return {s for s in suites if demos_in_cache(**_demo_request(s, config, run_dir))}
+
+
+def _demo_request(suite: str, config: BenchmarkConfig, run_dir: Path) -> dict:
     d = config.demos
-    folder = Path(d.cache) if d.cache else run_dir / "demos"
+    folder = Path(d.cache) if d.cache else Path(run_dir) / "demos"
     made = {"env_kwargs": env_kwargs(config)} | ({"env_id": bench_suite(suite).env_id} if is_libero(suite) else {})
-    return cached_demos(
-        suite, folder, d.episodes_per_task, noise=d.noise, seed=config.seed, workers=workers, progress=progress,
+    return dict(
+        suite=suite, folder=folder, episodes_per_task=d.episodes_per_task, noise=d.noise, seed=config.seed,
         **observation(config), **made,
     )  # fmt: skip
 
@@ -246,7 +256,8 @@ def run_benchmark(
     resolve_device(device)  # an unknown or absent device is an error before anything runs
     prepare_run(run_dir, config, resume)
     workers = config.workers
-    estimate = estimate_run(config, workers, device=device)  # measured here, before any stage runs
+    # measured here, before any stage runs
+    estimate = estimate_run(config, workers, device=device, cached=cached_suites(config, run_dir))
     log(estimate.describe())
     timings = {}
     t0 = time.perf_counter()

@@ -739,7 +739,9 @@ def _cost_section(meta: dict) -> list[str]:
         "| stage | estimated | took | took / estimated |",
         "|---|---:|---:|---:|",
     ]
-    for stage, label in (("demos", "demonstrations"), ("train", f"training (on {device})")):
+    cached = estimate.get("cached") or []
+    demos = "demonstrations" + (f" ({', '.join(cached)} in the cache)" if cached else "")
+    for stage, label in (("demos", demos), ("train", f"training (on {device})")):
         lines.append(
             f"| {label} | {_minutes(est[stage])} | {_minutes(timings[stage])} | {_ratio(timings[stage], est[stage])} |"
         )

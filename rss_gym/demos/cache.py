@@ -80,6 +80,48 @@ def cached_demos(
     A Tabletop suite's env is made with ``env_kwargs`` too (``{"object_states": False}``: the
     robot's own state, as a VLA reads it beside its cameras)."""
     wrist_camera = bool(wrist_camera and "pixels" in obs_mode)
+    path, asked, layout = _collection(
+        suite, folder, episodes_per_task, noise, seed, obs_mode, image_size, env_id, env_kwargs, wrist_camera
+    )
+    if path.exists():
+        check_cached(path, layout, **asked)
+        return path
+    path.parent.mkdir(parents=True, exist_ok=True)
+    collect_demos(
+        None if env_id else suite, path, episodes_per_task, noise=noise, seed=seed, obs_mode=obs_mode,
+        image_size=image_size, workers=workers, progress=progress, env_id=env_id, env_kwargs=env_kwargs,
+        wrist_camera=wrist_camera,
+    )  # fmt: skip
+    return path
+
+
+def demos_in_cache(
+    suite: str,
+    folder: str | Path,
+    episodes_per_task: int,
+    noise: float = 0.1,
+    seed: int = 0,
+    obs_mode: str = "state",
+    image_size: int = 128,
+    env_id: str | None = None,
+    env_kwargs: Mapping[str, Any] | None = None,
+    wrist_camera: bool = False,
+) -> bool:
+    """Whether :func:`cached_demos` with these arguments would find its file in ``folder`` (and
+    collect nothing)."""
+    wrist_camera = bool(wrist_camera and "pixels" in obs_mode)
+    path, _, _ = _collection(
+        suite, folder, episodes_per_task, noise, seed, obs_mode, image_size, env_id, env_kwargs, wrist_camera
+    )
+    return path.exists()
+
+
+def _collection(
+    suite: str, folder: str | Path, episodes_per_task: int, noise: float, seed: int, obs_mode: str, image_size: int,
+    env_id: str | None, env_kwargs: Mapping[str, Any] | None, wrist_camera: bool,
+) -> tuple[Path, dict[str, Any], dict[str, slice] | None]:  # fmt: skip
+    """The cache file of a collection, what its file must record of it, and its env's state layout
+    (None: the Tabletop state's)."""
     revision = EXPERT_REVISION
     if env_id is None:
         asked = dict(suite=suite, noise=noise, seed=seed, episodes_per_task=episodes_per_task, obs_mode=obs_mode,
@@ -103,13 +145,4 @@ def cached_demos(
     path = cache_path(
         folder, suite, episodes_per_task, noise, seed, obs_mode, image_size, env_kwargs, wrist_camera, revision
     )
-    if path.exists():
-        check_cached(path, layout, **asked)
-        return path
-    path.parent.mkdir(parents=True, exist_ok=True)
-    collect_demos(
-        None if env_id else suite, path, episodes_per_task, noise=noise, seed=seed, obs_mode=obs_mode,
-        image_size=image_size, workers=workers, progress=progress, env_id=env_id, env_kwargs=env_kwargs,
-        wrist_camera=wrist_camera,
-    )  # fmt: skip
-    return path
+    return path, asked, layout
