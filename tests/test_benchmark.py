@@ -549,7 +549,9 @@ def test_the_estimate_of_a_run_whose_demos_are_on_disk_counts_no_time_for_them(t
     fresh = finish(cli("benchmark", "--config", str(TINY), "--name", "planned", "--runs", str(tmp_path), "--estimate"))
     assert "(goal in the cache)" not in fresh and "demos 0 s," not in fresh
     # the tiny run kept its demos in its own folder: the same plan there collects nothing
-    again = finish(cli("benchmark", "--config", str(TINY), "--name", "tiny", "--runs", str(tiny_run.parent), "--estimate"))
+    again = finish(
+        cli("benchmark", "--config", str(TINY), "--name", "tiny", "--runs", str(tiny_run.parent), "--estimate")
+    )
     assert "demos 0 s (goal in the cache)," in again
     assert again.split("\n")[0] == fresh.split("\n")[0]  # the same plan
 
