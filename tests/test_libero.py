@@ -339,6 +339,10 @@ def test_libero_expert_lifts_a_bowl_by_its_rim_onto_the_plate():
         success, steps, start, closed = expert_episode(env, rss_gym.expert(env), task=7, init_state=1)
         assert success and steps < 220
         assert abs(half_turns(closed - start)) > 45
+        # the bowl in the cabinet's top drawer: the pads' contacts on its thin rim come and go as it
+        # is lifted, and the hand carries it on (opening there dropped it back into the drawer)
+        success, steps, _, _ = expert_episode(env, rss_gym.expert(env), task=4, init_state=14)
+        assert success and steps < 220
     finally:
         env.close()
 

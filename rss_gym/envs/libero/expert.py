@@ -54,9 +54,10 @@ FUNNEL = 0.25  # how much farther off (m per m of height above the target) the h
 DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 ROBOT_PREFIXES = ("robot0_", "gripper0_", "mount0_")
 # Bumped whenever this expert's actions change (2: a rim grasp's hand clears what stands above the
-# rim, a drawer's walls and the cabinet over it), so that cached LIBERO demonstrations and
+# rim, a drawer's walls and the cabinet over it; 3: an object hanging in the closed hand is carried
+# on while the pads' contacts on it come and go), so that cached LIBERO demonstrations and
 # benchmark runs of an older expert are not reused.
-LIBERO_EXPERT_REVISION = 2
+LIBERO_EXPERT_REVISION = 3
 # Which of the unmet goals comes first: things go in before what holds them is closed.
 GOAL_ORDER = {"in": 0, "on": 0, "close": 2}
 
@@ -559,6 +560,10 @@ def pick_and_place(scene: Scene, obj: str, dest: str, predicate: str) -> np.ndar
     pts = scene.world_points(obj)
     if left and right and width > 0.002:
         return _carry(scene, obj, dest, predicate, grip, pts, supported, rotation)
+    if not (left or right or supported) and 0.002 < width < OPENED and _holds(scene, obj, grip):
+        # touching nothing, at the closed fingers: it hangs in the hand (the pads' contacts on a thin
+        # rim come and go as it is lifted; opening there would drop it)
+        return _carry(scene, obj, dest, predicate, grip, pts, supported, rotation)
     if scene.speed(obj) > SETTLED_OBJECT and not (left or right) and width > OPENED:  # let it come to rest
         return _action(move(grip, grip, OPEN)[:3], rotation_action(rotation, scene.hand_yaw()), OPEN)
     g = grasp(scene, obj)
@@ -567,6 +572,11 @@ def pick_and_place(scene: Scene, obj: str, dest: str, predicate: str) -> np.ndar
             f"{obj} is too wide for the open fingers and too flat for a rim grasp: the LIBERO expert does not push"
         )
     return reach_and_grasp(scene, g, left, right)
+
+
+def _holds(scene: Scene, obj: str, grip: np.ndarray) -> bool:
+    """Whether the grip point is within a centimetre of one of ``obj``'s geoms."""
+    return bool(_distance_to_corners(grip[None], scene.world_corners(obj)).min() < 0.01)
 
 
 def reach_and_grasp(scene: Scene, g: Grasp, left: bool, right: bool) -> np.ndarray:
