@@ -10,7 +10,8 @@ import pytest
 
 from rss_gym.benchmark import load_config, run_benchmark
 from rss_gym.benchmark.packaged import packaged_config, tables
-from rss_gym.benchmark.plan import build_units, policy_jobs
+from rss_gym.benchmark.cost import jobs_beside
+from rss_gym.benchmark.plan import build_units, policy_jobs, training_waves
 from rss_gym.evaluation.results import read_rows
 
 GOAL_TABLES = {
@@ -76,6 +77,18 @@ def test_a_table_config_plans_its_policies_and_cells_alone_at_50_episodes_a_cell
         (flow,) = jobs
         assert flow.head == "flow" and (config.policy.horizon, config.policy.execute) == (10, 5)
         assert {ep.flow_steps for ep in episodes} == {5, 10, 15, 20} and {ep.gamma for ep in episodes} == {1.5}
+
+
+def test_the_estimate_times_table_4s_adaptation_steps_with_as_many_jobs_beside_as_train_at_once():
+    """Table 4's second wave holds six adaptations: on two workers two train at a time, so its
+    training step is timed with one job beside it, not five (which had made the estimate 2.7x the
+    run's training time)."""
+    config = load_config(packaged_config("table4-ood"), preset="quick")
+    waves = training_waves(config, workers=2, cores=2)
+    assert [len(w) for w, _ in waves] == [2, 6] and {t for _, t in waves} == {1}
+    assert jobs_beside(waves, "tokens", 1, workers=2) == 1
+    assert jobs_beside(waves, "tokens", 1, workers=8) == 5
+    assert jobs_beside(training_waves(config, workers=1, cores=2), "tokens", 2, workers=1) == 0
 
 
 @pytest.fixture(scope="module")

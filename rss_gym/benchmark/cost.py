@@ -32,6 +32,7 @@ import torch
 from rss_gym.benchmark.bench_suites import bench_suite, is_libero
 from rss_gym.benchmark.config import BenchmarkConfig
 from rss_gym.benchmark.plan import (
+    PolicyJob,
     build_units,
     demo_suites,
     env_kwargs,
@@ -308,6 +309,13 @@ def _training_beside(
             proc.join()
 
 
+def jobs_beside(waves: list[tuple[list[PolicyJob], int]], head: str, threads: int, workers: int) -> int:
+    """How many jobs at most train beside one of ``head`` on ``threads`` threads: a wave trains in
+    up to ``workers`` processes at once, and its other jobs wait their turn."""
+    widest = max(len(w) for w, t in waves if t == threads and any(j.head == head for j in w))
+    return min(widest, workers) - 1
+
+
 def _worker_start() -> float:
     """The seconds a fresh interpreter takes to import what a spawned demo or evaluation worker imports."""
     start = time.perf_counter()
@@ -370,7 +378,7 @@ def measure_rates(config: BenchmarkConfig, workers: int | None = None, device: s
             train_step[head] = {}
             for n in sorted({t for wave, t in waves if any(j.head == head for j in wave)}):
                 torch.set_num_threads(n)  # as the plan trains it: alone on the cores, or side by side
-                beside = max(len(w) for w, t in waves if t == n and any(j.head == head for j in w)) - 1
+                beside = jobs_beside(waves, head, n, n_workers)
                 with _training_beside(beside, cfg, config, state_dim, action_dim, n, str(train_device)):
                     train_step[head][n] = _timed(step, 3)
             policy.to("cpu")
