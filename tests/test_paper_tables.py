@@ -9,8 +9,8 @@ from collections import Counter
 import pytest
 
 from rss_gym.benchmark import load_config, run_benchmark
-from rss_gym.benchmark.packaged import packaged_config, tables
 from rss_gym.benchmark.cost import jobs_beside
+from rss_gym.benchmark.packaged import packaged_config, tables
 from rss_gym.benchmark.plan import build_units, policy_jobs, training_waves
 from rss_gym.evaluation.results import read_rows
 
