@@ -541,19 +541,17 @@ def test_the_report_of_rss_gym_eval_shows_every_gamma_its_rows_hold(tmp_path):
 def test_estimate_prints_the_plan_and_runs_nothing(tmp_path):
     out = finish(cli("benchmark", "--config", str(TINY), "--name", "planned", "--runs", str(tmp_path), "--estimate"))
     assert "plan: 20 demonstrations, 9 policies (230 optimizer steps), 278 episodes" in out
-    assert "estimate on this machine, 2 worker(s)" in out
+    assert "estimate on this machine, 2 worker(s)" in out and "in the cache)" not in out
     assert list(tmp_path.iterdir()) == []
 
 
-def test_the_estimate_of_a_run_whose_demos_are_on_disk_counts_no_time_for_them(tiny_run, tmp_path):
-    fresh = finish(cli("benchmark", "--config", str(TINY), "--name", "planned", "--runs", str(tmp_path), "--estimate"))
-    assert "(goal in the cache)" not in fresh and "demos 0 s," not in fresh
+def test_the_estimate_of_a_run_whose_demos_are_on_disk_counts_no_time_for_them(tiny_run):
     # the tiny run kept its demos in its own folder: the same plan there collects nothing
     again = finish(
         cli("benchmark", "--config", str(TINY), "--name", "tiny", "--runs", str(tiny_run.parent), "--estimate")
     )
+    assert "plan: 20 demonstrations, 9 policies (230 optimizer steps), 278 episodes" in again
     assert "demos 0 s (goal in the cache)," in again
-    assert again.split("\n")[0] == fresh.split("\n")[0]  # the same plan
 
 
 def test_eval_with_a_guard_runs_guarded_ras_as_its_own_method_of_the_checkpoints_training(tiny_run, tmp_path):

@@ -46,7 +46,7 @@ TINY = {
 TINY_EXPERIMENT = {
     "table4-ood": {"ood": {"adapt_steps": [2], "adapt_demos": 1, "episodes_per_task": 1}},
     "table6-mcsi-teachers": {"mcsi_teachers": {"sources": ["handwritten"], "perturbations": ["R2"], "episodes_per_task": 1}},
-    "denoising-steps": {"flow_steps": {"steps": [2]}},
+    "denoising-steps": {"flow_steps": {"steps": [2, 3]}},
 }  # fmt: skip
 TINY_POLICIES = {
     "table4-ood": {"ood-base", "ood-mcsi", "ood-base-2", "ood-mcsi-2"},
@@ -109,3 +109,16 @@ def test_a_table_config_runs_end_to_end_at_a_tiny_scale(name, tmp_path, demo_cac
     assert want["section"] in text and "## Table 1" not in text
     trained = {p.name for p in (tmp_path / name / "policies" / "goal").iterdir()}
     assert trained == TINY_POLICIES[name]
+    # the groups a table sets side by side, each against the first with the interval of the difference
+    first, other, n = {
+        "table4-ood": (None, None, 0),
+        "table6-mcsi-teachers": (
+            "teacher against grammar",
+            "handwritten",
+            sum(r.policy == "mcsi-grammar" for r in rows),
+        ),
+        "denoising-steps": ("step count against 2 steps", "3 steps", sum(r.flow_steps == 3 for r in rows)),
+    }[name]
+    if first is not None:
+        line = next(x for x in text.splitlines() if x.startswith(f"Each {first} ("))
+        assert f"{other} " in line and f"(n = {n})" in line and n > 0

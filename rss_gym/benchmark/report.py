@@ -39,6 +39,7 @@ from rss_gym.benchmark.analysis import (
 )
 from rss_gym.benchmark.plots import plot_all
 from rss_gym.benchmark.regimes import Regime, run_regime
+from rss_gym.benchmark.stats import newcombe_diff
 from rss_gym.evaluation.labels import METHODS, REWRITE_VARIANTS, TRAININGS
 from rss_gym.evaluation.results import EpisodeRow, read_rows
 from rss_gym.language.registry import PERTURBATIONS, parse_spec
@@ -433,7 +434,28 @@ def _mcsi_teachers_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
         averages = [a for a in averages if a is not None]
         if len(averages) > 1:
             lines += [f"Spread of the teachers' averages: {100 * (max(averages) - min(averages)):.1f} pp.", ""]
+        lines += _against_first(groups, "teacher")
     return lines
+
+
+def _against_first(groups: dict[str, list[EpisodeRow]], what: str) -> list[str]:
+    """Each group's success over all its episodes against the first group's, with the 95% interval
+    of the difference (the groups ran the same cells)."""
+    (first, base), *others = groups.items()
+    if not others:
+        return []
+    s0, n0 = sum(r.success for r in base), len(base)
+    parts = []
+    for name, group in others:
+        s, n = sum(r.success for r in group), len(group)
+        low, high = newcombe_diff(s, n, s0, n0)
+        parts.append(
+            f"{name} {_signed(100 * (s / n - s0 / n0))} pp [{_signed(100 * low)}, {_signed(100 * high)}] (n = {n})"
+        )
+    return [
+        f"Each {what} against {first} ({100 * s0 / n0:.1f}%, n = {n0}), over all its episodes: {'; '.join(parts)}.",
+        "",
+    ]
 
 
 def _flow_groups(rows: list[EpisodeRow]) -> dict[tuple[str, float], list[EpisodeRow]]:
@@ -454,6 +476,7 @@ def _flow_section(rows: list[EpisodeRow], meta: dict) -> list[str]:
         table = {str(s) if s is not None else "default": by_steps[s] for s in numbers(by_steps)}
         lines += [f"Method `{method}` at γ = {format_gamma(gamma)} (from the episodes).", ""]
         lines += success_table("Denoising steps", table, columns, lambda r: r.perturbation)
+        lines += _against_first({f"{k} steps": v for k, v in table.items()}, "step count")
     return lines
 
 
