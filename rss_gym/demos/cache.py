@@ -95,33 +95,21 @@ def cached_demos(
     return path
 
 
-def demos_in_cache(
-    suite: str,
-    folder: str | Path,
-    episodes_per_task: int,
-    noise: float = 0.1,
-    seed: int = 0,
-    obs_mode: str = "state",
-    image_size: int = 128,
-    env_id: str | None = None,
-    env_kwargs: Mapping[str, Any] | None = None,
-    wrist_camera: bool = False,
-) -> bool:
-    """Whether :func:`cached_demos` with these arguments would find its file in ``folder`` (and
-    collect nothing)."""
-    wrist_camera = bool(wrist_camera and "pixels" in obs_mode)
-    path, _, _ = _collection(
-        suite, folder, episodes_per_task, noise, seed, obs_mode, image_size, env_id, env_kwargs, wrist_camera
-    )
+def demos_in_cache(suite: str, folder: str | Path, episodes_per_task: int, **collection) -> bool:
+    """Whether :func:`cached_demos` with these arguments (its keywords but ``workers`` and
+    ``progress``) would find its file in ``folder`` and collect nothing."""
+    path, _, _ = _collection(suite, folder, episodes_per_task, **collection)
     return path.exists()
 
 
 def _collection(
-    suite: str, folder: str | Path, episodes_per_task: int, noise: float, seed: int, obs_mode: str, image_size: int,
-    env_id: str | None, env_kwargs: Mapping[str, Any] | None, wrist_camera: bool,
+    suite: str, folder: str | Path, episodes_per_task: int, noise: float = 0.1, seed: int = 0,
+    obs_mode: str = "state", image_size: int = 128, env_id: str | None = None,
+    env_kwargs: Mapping[str, Any] | None = None, wrist_camera: bool = False,
 ) -> tuple[Path, dict[str, Any], dict[str, slice] | None]:  # fmt: skip
     """The cache file of a collection, what its file must record of it, and its env's state layout
-    (None: the Tabletop state's)."""
+    (None: the Tabletop state's). ``wrist_camera`` counts only with pixels."""
+    wrist_camera = bool(wrist_camera and "pixels" in obs_mode)
     revision = EXPERT_REVISION
     if env_id is None:
         asked = dict(suite=suite, noise=noise, seed=seed, episodes_per_task=episodes_per_task, obs_mode=obs_mode,
