@@ -424,9 +424,8 @@ def estimate_run(
     shared = rates.slowdown if workers > 1 else 1.0
     # each suite's demonstrations are collected by a pool of its own, which starts its workers
     collected = {s: n for s, n in per_suite.items() if s not in cached}
-    demos_s = sum(n * rates.demo[s] for s, n in collected.items()) / workers * shared + rates.worker_start * len(
-        collected
-    )
+    demos_s = sum(n * rates.demo[s] for s, n in collected.items()) / workers * shared
+    demos_s += rates.worker_start * len(collected)
     train_s = rates.policy_build + len(jobs) * rates.policy_load
     for wave, threads in training_waves(config, workers, os.cpu_count() or 1):
         seconds = [j.steps * rates.train_step[j.head][threads] for j in wave]  # side by side in a wave
