@@ -3,14 +3,15 @@
 The plan (demonstrations, optimizer steps, episodes) comes from the config; the rates are
 measured here and now, in about 25 seconds: recorded expert demonstrations of each suite, a
 spawned worker's start-up, the env's reset and step, the configured policy's build and training
-step at its batch (with the other jobs of its wave training beside it, as the run trains them),
-an evaluation step in the lockstep runner at the evaluation batch (plain and steered), a video
+step at its batch (with as many jobs training beside it as its wave trains at once), an
+evaluation step in the lockstep runner at the evaluation batch (plain and steered), a video
 frame, and how much slower a process steps its env while every worker steps one (a machine's
 cores share caches and memory bandwidth, or are two hyperthreads of one core): demos and
 evaluation, which keep every worker busy, are estimated at that slowdown. Evaluation is given
 as a range, because an episode ends at success: from every episode as short as the expert's
-demonstration to every episode running to the step limit (an untrained or failing policy). The pipeline prints the estimate and records it in
-``timings.json`` beside the measured stage times.
+demonstration to every episode running to the step limit (an untrained or failing policy).
+Demonstrations already in the cache cost nothing. The pipeline prints the estimate and records
+it in ``timings.json`` beside the measured stage times.
 """
 
 from __future__ import annotations
@@ -420,7 +421,7 @@ def estimate_run(
     per_suite = {s: len(bench_suite(s).tasks) * config.demos.episodes_per_task for s in suites}
     demo_steps = {s: n * rates.demo_length[s] for s, n in per_suite.items()}
     # Demos and evaluation keep every worker busy at once: they run at the slowdown measured for that
-    # load (a training step is timed with its wave's other jobs training beside it).
+    # load (a training step is timed with the jobs that train beside it).
     shared = rates.slowdown if workers > 1 else 1.0
     # each suite's demonstrations are collected by a pool of its own, which starts its workers
     collected = {s: n for s, n in per_suite.items() if s not in cached}

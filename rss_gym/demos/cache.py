@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
+from gymnasium.envs.registration import load_env_creator
 
 from rss_gym.demos.collect import collect_demos
 from rss_gym.demos.hdf5 import env_args, recorded_state_layout
@@ -97,20 +98,39 @@ def cached_demos(
 
 def demos_in_cache(suite: str, folder: str | Path, episodes_per_task: int, **collection) -> bool:
     """Whether :func:`cached_demos` with these arguments (its keywords but ``workers`` and
-    ``progress``) would find its file in ``folder`` and collect nothing."""
-    path, _, _ = _collection(suite, folder, episodes_per_task, **collection)
-    return path.exists()
+    ``progress``) would find its file in ``folder`` and collect nothing. Makes no env."""
+    return _cache_file(suite, folder, episodes_per_task, **collection).exists()
 
 
-def _collection(
+def _cache_file(
     suite: str, folder: str | Path, episodes_per_task: int, noise: float = 0.1, seed: int = 0,
     obs_mode: str = "state", image_size: int = 128, env_id: str | None = None,
     env_kwargs: Mapping[str, Any] | None = None, wrist_camera: bool = False,
+) -> Path:  # fmt: skip
+    """The cache's file of a collection (``wrist_camera`` counts only with pixels)."""
+    wrist_camera = bool(wrist_camera and "pixels" in obs_mode)
+    revision = EXPERT_REVISION if env_id is None else _expert_revision(env_id)
+    return cache_path(
+        folder, suite, episodes_per_task, noise, seed, obs_mode, image_size, env_kwargs, wrist_camera, revision
+    )
+
+
+def _expert_revision(env_id: str) -> int:
+    """The revision of a registered env's expert, read off its class (LIBERO's expert has its own)."""
+    entry = gym.spec(env_id).entry_point
+    env_class = load_env_creator(entry) if isinstance(entry, str) else entry
+    return getattr(env_class, "expert_revision", EXPERT_REVISION)
+
+
+def _collection(
+    suite: str, folder: str | Path, episodes_per_task: int, noise: float, seed: int, obs_mode: str, image_size: int,
+    env_id: str | None, env_kwargs: Mapping[str, Any] | None, wrist_camera: bool,
 ) -> tuple[Path, dict[str, Any], dict[str, slice] | None]:  # fmt: skip
     """The cache file of a collection, what its file must record of it, and its env's state layout
-    (None: the Tabletop state's). ``wrist_camera`` counts only with pixels."""
-    wrist_camera = bool(wrist_camera and "pixels" in obs_mode)
-    revision = EXPERT_REVISION
+    (None: the Tabletop state's)."""
+    path = _cache_file(
+        suite, folder, episodes_per_task, noise, seed, obs_mode, image_size, env_id, env_kwargs, wrist_camera
+    )
     if env_id is None:
         asked = dict(suite=suite, noise=noise, seed=seed, episodes_per_task=episodes_per_task, obs_mode=obs_mode,
                      image_size=image_size)  # fmt: skip
@@ -124,13 +144,8 @@ def _collection(
             env.close()
     else:
         asked = dict(env_id=env_id, noise=noise, seed=seed, episodes_per_task=episodes_per_task,
-                     env_kwargs=dict(env_kwargs or {}))  # fmt: skip
+                     env_kwargs=dict(env_kwargs or {}), expert_revision=_expert_revision(env_id))  # fmt: skip
         env = gym.make(env_id, **dict(env_kwargs or {}))
         layout = getattr(env.unwrapped, "state_layout", None)
-        revision = getattr(env.unwrapped, "expert_revision", EXPERT_REVISION)  # LIBERO's expert has its own
-        asked["expert_revision"] = revision
         env.close()
-    path = cache_path(
-        folder, suite, episodes_per_task, noise, seed, obs_mode, image_size, env_kwargs, wrist_camera, revision
-    )
     return path, asked, layout
