@@ -332,7 +332,9 @@ def test_libero_expert_turns_the_hand_to_the_objects_narrow_side_and_reaches_lib
         env.close()
 
 
-def test_libero_expert_lifts_a_bowl_by_its_rim_onto_the_plate():
+def test_libero_expert_lifts_a_bowl_and_a_plate_by_their_rims():
+    from rss_gym.envs.libero.expert import grasp
+
     env = gym.make(LIBERO_SUITES["libero_spatial"][0])
     try:
         # the bowl on the stove: the rim nearest the robot is a turn of about 67 degrees away
@@ -343,6 +345,34 @@ def test_libero_expert_lifts_a_bowl_by_its_rim_onto_the_plate():
         # is lifted, and the hand carries it on (opening there dropped it back into the drawer)
         success, steps, _, _ = expert_episode(env, rss_gym.expert(env), task=4, init_state=14)
         assert success and steps < 220
+    finally:
+        env.close()
+    env = gym.make(GOAL)
+    try:
+        # "push the plate to the front of the stove": the plate, 2 cm tall, is lifted by its rim and
+        # carried there
+        expert = rss_gym.expert(env)
+        env.reset(options={"task": 5, "init_state": 0})
+        assert grasp(expert.scene(), "plate_1") is not None
+        success, steps, _, _ = expert_episode(env, expert, task=5, init_state=0)
+        assert success and steps < 300
+    finally:
+        env.close()
+
+
+def test_libero_expert_puts_a_bowl_in_an_open_drawer_and_pushes_the_drawer_shut():
+    env = gym.make(LIBERO_SUITES["libero_10"][0])
+    try:
+        # "put the black bowl in the bottom drawer of the cabinet and close it": the drawer starts
+        # open less than the drawer's depth, so the bowl goes in its front part, clear of the
+        # cabinet over the drawer (put at the region's centre, its rim caught on the cabinet)
+        env.reset(options={"task": 3, "init_state": 0})
+        problem = env.unwrapped._libero.env
+        drawer = problem.object_states_dict["white_cabinet_1_bottom_region"]
+        assert drawer.is_open() and not drawer.is_close()
+        success, steps, _, _ = expert_episode(env, rss_gym.expert(env), task=3, init_state=0)
+        assert success and steps < 520
+        assert env.unwrapped._libero.env.object_states_dict["white_cabinet_1_bottom_region"].is_close()
     finally:
         env.close()
 

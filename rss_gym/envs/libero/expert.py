@@ -8,11 +8,12 @@ and the objects are, what touches what and what moves. So it labels any state a 
 
 Skills: pick-and-place for ``(in obj region)`` and ``(on obj target)``, a knob turned for
 ``(turnon ...)`` / ``(turnoff ...)``, a drawer pulled for ``(open ...)`` (and before putting
-something in a closed drawer). Grasps are yaw-aware: the fingers close across an object's
+something in a closed drawer) and pushed for ``(close ...)``. Grasps are yaw-aware: the fingers close across an object's
 narrowest horizontal extent, its footprint turned by the object's quaternion, the hand turned to
 it with OSC_POSE's axis-angle dimensions. An object wider than the open gripper is grasped by a
-handle that sticks out (a moka pot's), else by its rim (LIBERO's bowls), the fingers straddling
-the wall on the side nearest the robot where there is room.
+handle that sticks out (a moka pot's), else by its rim (LIBERO's bowls, and its plates, which it
+carries where a task says to push one), the fingers straddling the wall on the side nearest the
+robot where there is room.
 """
 
 from __future__ import annotations
@@ -48,6 +49,7 @@ YAW_TOLERANCE = 0.12  # rad of the hand's yaw off the grasp's within which it go
 KNOB_STEP = 0.3  # rad a knob is turned toward its goal per step at most
 DRAWER_STANDOFF = 0.08  # how far (m) in front of a drawer's handle the hand lines up to it
 DRAWER_PULL = 0.05  # how far ahead (m) of the hand the pull on a drawer's handle aims
+PUSH_PITCH = 0.45  # rad the hand, pointing down, leans into a drawer it pushes shut
 FUNNEL = 0.25  # how much farther off (m per m of height above the target) the hand may be and still lower
 # The hand's orientation at yaw 0: pointing down (its z axis to the world's -z) with the fingers
 # closing along the world's x axis (its x axis). Yaw theta turns it about the world's z.
@@ -55,9 +57,10 @@ DOWN = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
 ROBOT_PREFIXES = ("robot0_", "gripper0_", "mount0_")
 # Bumped whenever this expert's actions change (2: a rim grasp's hand clears what stands above the
 # rim, a drawer's walls and the cabinet over it; 3: an object hanging in the closed hand is carried
-# on while the pads' contacts on it come and go), so that cached LIBERO demonstrations and
-# benchmark runs of an older expert are not reused.
-LIBERO_EXPERT_REVISION = 3
+# on while the pads' contacts on it come and go; 4: drawers are pushed shut, what goes into a
+# drawer is put clear of the cabinet over it, and a plate is lifted by its rim), so that cached
+# LIBERO demonstrations and benchmark runs of an older expert are not reused.
+LIBERO_EXPERT_REVISION = 4
 # Which of the unmet goals comes first: things go in before what holds them is closed.
 GOAL_ORDER = {"in": 0, "on": 0, "close": 2}
 
@@ -265,6 +268,16 @@ class Scene:
         other = geoms[:, ::-1][mine]  # the geom on the other side of each of its contacts
         return bool(self.left[other].any()), bool(self.right[other].any()), bool((~self.robot[other]).any())
 
+    def finger_contacts(self) -> tuple[set[str], set[str]]:
+        """The objects and fixtures the left and the right finger touch."""
+        n = self.data.ncon
+        geoms = self.data.contact.geom[:n]
+        touched = []
+        for finger in (self.left, self.right):
+            other = geoms[:, ::-1][finger[geoms]]  # the geom on the other side of each of its contacts
+            touched.append({self.names[i] for i in self.owner[other] if i >= 0})
+        return touched[0], touched[1]
+
     def site_box(self, site: str) -> tuple[np.ndarray, np.ndarray]:
         """A box site's world-axis-aligned bounds, as LIBERO's ``in_box`` tests containment."""
         s = self.model.site(site).id
@@ -319,7 +332,6 @@ def _widths(xy: np.ndarray, angles: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 ANGLES = np.linspace(0.0, np.pi, 90, endpoint=False)
 RIM_ANGLES = np.linspace(-np.pi, np.pi, 16, endpoint=False)
 HANDLE_OUT = 0.02  # how much farther out (m) than most of an object's geoms a handle's geoms stand
-RIM_DEPTH = 0.03  # the least height (m) of an object grasped by its rim
 RIM_ROOM = 0.03  # room (m) around the outer finger that is enough: a rim grasp needs no more
 RIM_HOLD = 0.01  # how much (m) of a rim's height the pads hold at least
 HAND_HEIGHT = 0.06  # the Panda hand's height (m) above its palm that must clear what is above a rim
@@ -340,7 +352,7 @@ def grasp(scene: Scene, name: str, body: int | None = None) -> Grasp | None:
     top (at mid-height for a short one), across its narrowest horizontal extent there if that fits
     between the open fingers (the yaw nearest the hand's among the near-narrowest), else by the
     rim, straddling the wall where the most room is around it; None for one too wide and too
-    flat for that (a plate)."""
+    flat for the pads to hold its rim."""
     corners = scene.world_corners(name, body)
     g = _across(scene, corners)
     if g is not None:
@@ -356,7 +368,7 @@ def grasp(scene: Scene, name: str, body: int | None = None) -> Grasp | None:
         if g is not None:
             return g
     bottom, top = float(corners[..., 2].min()), float(corners[..., 2].max())
-    if top - bottom < RIM_DEPTH:  # a plate: no rim to hold
+    if top - bottom < RIM_HOLD + PAD_BOTTOM + 0.003:  # too flat for the pads to hold its rim
         return None
     return _rim_grasp(scene, name, corners.reshape(-1, 3), bottom, top)
 
@@ -387,7 +399,9 @@ def _across(scene: Scene, corners: np.ndarray) -> Grasp | None:
 def _rim_grasp(scene: Scene, name: str, pts: np.ndarray, bottom: float, top: float) -> Grasp:
     centre = (pts[:, :2].max(0) + pts[:, :2].min(0)) / 2
     radius = float(np.linalg.norm(pts[:, :2] - centre, axis=1).max())
-    z = top - PALM + 0.005  # as deep as the palm clears the rim
+    # as deep as the palm clears the rim, the pads kept off what it stands on (a plate's rim is
+    # lower than the palm's height above the pads)
+    z = max(top - PALM + 0.005, bottom + PAD_BOTTOM + 0.003)
     others = np.concatenate([scene.world_corners(n) for n in scene.names if n != name])
     near = _distance_to_boxes(centre[None], others.min(1), others.max(1))[0] < radius + 0.15
     others = others[near]
@@ -473,16 +487,23 @@ class LiberoExpert(ScriptedExpert):
             and not problem.object_states_dict[goal[2]].is_open()
         ):
             predicate, goal = "open", ["open", goal[2]]  # into a drawer: open it first
+        drawer = _drawer(scene, goal[1])
+        left, right = scene.finger_contacts()
+        if (left & right) - {goal[1], drawer and drawer[0]}:  # holding what the last goal needed: let go first
+            grip = scene.grip()
+            return self.noisy(_action(move(grip, grip, OPEN)[:3], np.zeros(3), OPEN))
         if predicate in ("in", "on") and goal[1] in scene.body:
             return self.noisy(pick_and_place(scene, goal[1], goal[2], predicate))
         if predicate in ("turnon", "turnoff") and goal[1] in scene.body:
             return self.noisy(turn_knob(scene, goal[1], on=predicate == "turnon"))
         if predicate == "open" and _drawer(scene, goal[1]) is not None:
             return self.noisy(open_drawer(scene, goal[1]))
+        if predicate == "close" and _drawer(scene, goal[1]) is not None:
+            return self.noisy(close_drawer(scene, goal[1]))
         raise NotImplementedError(
             f"the LIBERO expert has no skill for the goal {tuple(goal)} of {self.env.suite} task "
             f"{self.env.task.index}; it does (in obj region), (on obj target), (turnon knob), (turnoff knob) "
-            "and (open drawer)"
+            "and (open drawer) / (close drawer)"
         )
 
 
@@ -497,26 +518,52 @@ def _drawer(scene: Scene, region: str) -> tuple[str, int] | None:
     return site.parent_name, joint
 
 
-def open_drawer(scene: Scene, region: str) -> np.ndarray:
-    """The action opening the drawer of ``region``: the hand turned to face the cabinet, the
-    fingers closing from above and below on the handle's bar, then pulled out along the slide."""
+@dataclass(frozen=True)
+class DrawerFront:
+    """A drawer as its skills read it: its fixture and body, the way it comes out (a unit vector),
+    its handle's bar's centre, and how far (m) it is from closed."""
+
+    fixture: str
+    body: int
+    out: np.ndarray
+    handle: np.ndarray
+    to_close: float
+
+
+def drawer_front(scene: Scene, region: str) -> DrawerFront:
     m, d = scene.model, scene.data
     fixture, joint = _drawer(scene, region)
     drawer = int(m.jnt_bodyid[joint])
-    low, high = scene.problem.get_object(fixture).object_properties["articulation"]["default_open_ranges"]
+    articulation = scene.problem.get_object(fixture).object_properties["articulation"]
+    opened = float(np.mean(articulation["default_open_ranges"]))
+    closed = float(np.mean(articulation["default_close_ranges"]))
     q = float(d.qpos[m.jnt_qposadr[joint]])
     slide = d.xmat[drawer].reshape(3, 3) @ m.jnt_axis[joint]
-    out = slide * np.sign((low + high) / 2 - q) if abs((low + high) / 2 - q) > 1e-3 else slide * np.sign(low)
-    out = out / np.linalg.norm(out)  # the way the drawer comes out
+    out = slide * np.sign(opened - closed)
+    out = out / np.linalg.norm(out)
     corners = scene.world_corners(fixture, drawer)
     reach = corners.mean(1) @ out
     bar = corners[reach > reach.max() - 0.01].reshape(-1, 3)  # the handle's bar: what sticks out farthest
-    handle = (bar.max(0) + bar.min(0)) / 2
-    # the hand's z axis into the cabinet, its fingers closing along the vertical
-    facing = np.stack([np.array([0.0, 0.0, 1.0]), np.cross(-out, [0.0, 0.0, 1.0]), -out], axis=1)
+    return DrawerFront(fixture, drawer, out, (bar.max(0) + bar.min(0)) / 2, abs(q - closed))
+
+
+def _facing(scene: Scene, approach: np.ndarray, closing: np.ndarray) -> np.ndarray:
+    """The hand's rotation with its z axis along ``approach`` and its fingers closing along
+    ``closing`` (a unit vector across it) either way: the nearer of the two."""
+    facing = np.stack([closing, np.cross(approach, closing), approach], axis=1)
     current = scene.hand_rotation()
     if np.trace(facing.T @ current) < np.trace((facing * [-1, -1, 1]).T @ current):
-        facing = facing * [-1, -1, 1]  # fingers closing along the vertical either way: the nearer
+        facing = facing * [-1, -1, 1]
+    return facing
+
+
+def open_drawer(scene: Scene, region: str) -> np.ndarray:
+    """The action opening the drawer of ``region``: the hand turned to face the cabinet, the
+    fingers closing from above and below on the handle's bar, then pulled out along the slide."""
+    front = drawer_front(scene, region)
+    fixture, drawer, out, handle = front.fixture, front.body, front.out, front.handle
+    current = scene.hand_rotation()
+    facing = _facing(scene, -out, np.array([0.0, 0.0, 1.0]))  # into the cabinet
     turn = turn_toward(current, facing)
     grip, width = scene.grip(), scene.width()
     left, right, _ = scene.contacts(fixture, drawer)
@@ -533,18 +580,97 @@ def open_drawer(scene: Scene, region: str) -> np.ndarray:
     return _action(move(grip, handle + out * DRAWER_STANDOFF, OPEN)[:3], turn, OPEN)
 
 
-def _destination(scene: Scene, dest: str, predicate: str) -> tuple[np.ndarray, float, float]:
-    """Where a carried object goes: the xy its centre goes to, the height its bottom is let go at,
-    and how far off in xy (m) the hand still goes down."""
+def close_drawer(scene: Scene, region: str) -> np.ndarray:
+    """The action closing the drawer of ``region``: the hand, fingers closed and closing across the
+    slide (the palm is thinnest that way), pointing down and :data:`PUSH_PITCH` into the cabinet
+    (so that the forearm keeps off it), comes out of the drawer above its walls, down in front
+    of the handle, and pushes it in along the slide until it is shut. (Facing the cabinet, as to
+    open it, the wrist swings into what stands beside a low drawer.)"""
+    front = drawer_front(scene, region)
+    out, handle = front.out, front.handle
+    grip = scene.grip()
+    closing = np.cross([0.0, 0.0, 1.0], out)
+    approach = np.cos(PUSH_PITCH) * np.array([0.0, 0.0, -1.0]) - np.sin(PUSH_PITCH) * out
+    turn = turn_toward(scene.hand_rotation(), _facing(scene, approach, closing / np.linalg.norm(closing)))
+    offset = grip - handle
+    along = float(offset @ out)  # how far in front of the handle
+    across = float(np.linalg.norm((offset - along * out)[:2]))
+    aligned = np.linalg.norm(turn) * ROTATION_SCALE < YAW_TOLERANCE
+    low = abs(grip[2] - handle[2]) < 0.015
+    if aligned and low and across < 0.015 and along > -0.02:  # in front of the handle: push it shut
+        return _action(move(grip, handle - out * (front.to_close + 0.03), CLOSE)[:3], turn, CLOSE)
+    standoff = handle + out * DRAWER_STANDOFF
+    if along < DRAWER_STANDOFF - 0.02:
+        # over the drawer (having put something in): let go, up above its walls and what is in
+        # it, then out
+        walls = float(scene.world_corners(front.fixture, front.body)[..., 2].max())
+        clear = max(walls, scene.obstacle_top(grip, standoff, {front.fixture}, 0.02)) + CLEARANCE
+        if grip[2] < clear - 0.02:
+            return _action(move(grip, np.array([grip[0], grip[1], clear]), OPEN)[:3], turn, OPEN)
+        return _action(move(grip, np.array([*standoff[:2], grip[2]]), OPEN)[:3], turn, OPEN)
+    return _action(move(grip, standoff, CLOSE)[:3], turn, CLOSE)
+
+
+def _destination(scene: Scene, dest: str, predicate: str, obj: str) -> tuple[np.ndarray, float, float]:
+    """Where the carried ``obj`` goes: the xy its centre goes to, the height its bottom is let go
+    at, and how far off in xy (m) the hand still goes down."""
     if dest in scene.body:  # an object or fixture: on top of it
         pts = scene.world_points(dest)
         centre = scene.data.xpos[scene.body[dest]][:2].copy()
         return centre, float(pts[:, 2].max()) + 0.01, 0.01
     low, high = scene.site_box(dest)
-    centre = (low[:2] + high[:2]) / 2
+    centre = _free_spot(scene, dest, obj, low, high)
+    if predicate == "in" and _drawer(scene, dest) is not None:  # clear of the cabinet over the drawer
+        out, least, most = _drawer_room(scene, dest, obj)
+        along = float(centre @ out)
+        centre = centre + (min(max(along, least), most) - along) * out
+        return centre, float(low[2]) + 0.03, float(np.clip((most - least) / 2, 0.005, 0.02))
     if predicate == "in":  # a region inside an object (a basket's): its floor
         return centre, float(low[2]) + 0.03, 0.2 * float(np.min(high[:2] - low[:2]))
     return centre, float(high[2]) + 0.01, 0.2 * float(np.min(high[:2] - low[:2]))
+
+
+def _free_spot(scene: Scene, region: str, obj: str, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """Where in ``region`` (its box ``low``-``high``) ``obj``'s centre goes: the region's centre,
+    else, where another object stands there already (the first moka pot on the stove), the
+    point of the region nearest it with room for ``obj``'s footprint (the roomiest if none has)."""
+    centre = (low[:2] + high[:2]) / 2
+    parent = scene.problem.object_sites_dict[region].parent_name
+    others = [scene.world_corners(n) for n in scene.problem.objects_dict if n not in (obj, parent)]
+    if not others:
+        return centre
+    boxes = np.concatenate(others)
+    lo, hi = boxes.min(1), boxes.max(1)
+    radius = float(np.linalg.norm(scene.world_points(obj)[:, :2] - scene.data.xpos[scene.body[obj]][:2], axis=1).max())
+    need = radius + 0.01
+    if _distance_to_boxes(centre[None], lo, hi).min() >= need:
+        return centre
+    grid = np.stack(np.meshgrid(np.linspace(low[0], high[0], 9), np.linspace(low[1], high[1], 9)), -1).reshape(-1, 2)
+    room = _distance_to_boxes(grid, lo, hi).min(1)
+    if (room >= need).any():
+        free = grid[room >= need]
+        return free[np.argmin(np.linalg.norm(free - centre, axis=1))]
+    return grid[np.argmax(room)]
+
+
+def _drawer_room(scene: Scene, region: str, obj: str) -> tuple[np.ndarray, float, float]:
+    """How an open drawer of ``region`` takes ``obj``: the slide's direction out (xy) and, along
+    it, the least and the most its centre may be at for ``obj``'s footprint to keep clear of the
+    cabinet's front over the drawer (a drawer opened less than the region's depth keeps part of it
+    under the cabinet) and of the drawer's front wall."""
+    front = drawer_front(scene, region)
+    out = front.out[:2]
+    low, high = scene.site_box(region)
+    fixture = scene.world_corners(front.fixture)[scene.geom_bodies[front.fixture] != front.body]
+    pts = scene.world_points(obj)
+    along = pts[:, :2] @ out
+    centre = float(scene.data.xpos[scene.body[obj]][:2] @ out)
+    region_front = float(max(x * out[0] + y * out[1] for x in (low[0], high[0]) for y in (low[1], high[1])))
+    # the fixture's geoms at the height the object will stand in the drawer
+    height = float(np.ptp(pts[:, 2]))
+    level = (fixture[..., 2].min(1) < low[2] + height + 0.03) & (fixture[..., 2].max(1) > low[2] + 0.02)
+    face = float((fixture[level][..., :2] @ out).max()) if level.any() else -np.inf
+    return out, face + centre - float(along.min()) + 0.01, region_front - float(along.max()) + centre - 0.005
 
 
 def _action(position: np.ndarray, rotation: np.ndarray, gripper: float) -> np.ndarray:
@@ -569,7 +695,7 @@ def pick_and_place(scene: Scene, obj: str, dest: str, predicate: str) -> np.ndar
     g = grasp(scene, obj)
     if g is None:
         raise NotImplementedError(
-            f"{obj} is too wide for the open fingers and too flat for a rim grasp: the LIBERO expert does not push"
+            f"{obj} is too wide for the open fingers and too flat for a rim grasp: the LIBERO expert cannot lift it"
         )
     return reach_and_grasp(scene, g, left, right)
 
@@ -604,7 +730,8 @@ def reach_and_grasp(scene: Scene, g: Grasp, left: bool, right: bool) -> np.ndarr
     if width > OPENED and yaw_off < YAW_TOLERANCE and off < g.tolerance + FUNNEL * max(above, 0.0) and above > -0.01:
         return _action(move(grip, g.point - [0.0, 0.0, 0.005], OPEN)[:3], turn, OPEN)
     hover = g.point + [0.0, 0.0, HOVER]
-    clear = scene.obstacle_top(grip, hover, set(), 0.05) + CLEARANCE
+    # what hangs on a finger (a moka pot's handle let go of) rises with the hand: no obstacle
+    clear = scene.obstacle_top(grip, hover, set.union(*scene.finger_contacts()), 0.05) + CLEARANCE
     return _action(_travel(grip, hover, clear), turn, OPEN)
 
 
@@ -665,7 +792,7 @@ def _carry(
     turn = rotation_action(rotation, scene.hand_yaw())
     if supported and scene.closing_speed() > SETTLED_FINGERS:  # still closing: squeeze before lifting
         return _action(move(grip, grip, CLOSE)[:3], turn, CLOSE)
-    centre_xy, release_z, tolerance = _destination(scene, dest, predicate)
+    centre_xy, release_z, tolerance = _destination(scene, dest, predicate, obj)
     obj_xy = scene.data.xpos[scene.body[obj]][:2]
     bottom = float(pts[:, 2].min())
     hang = grip[2] - bottom  # how far the object reaches below the hand
