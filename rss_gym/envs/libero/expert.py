@@ -58,8 +58,9 @@ ROBOT_PREFIXES = ("robot0_", "gripper0_", "mount0_")
 # Bumped whenever this expert's actions change (2: a rim grasp's hand clears what stands above the
 # rim, a drawer's walls and the cabinet over it; 3: an object hanging in the closed hand is carried
 # on while the pads' contacts on it come and go; 4: drawers are pushed shut, what goes into a
-# drawer is put clear of the cabinet over it, and a plate is lifted by its rim), so that cached
-# LIBERO demonstrations and benchmark runs of an older expert are not reused.
+# drawer is put clear of the cabinet over it, a plate is lifted by its rim, an object goes where a
+# region has room beside what stands there, and what the last goal held is let go of first), so
+# that cached LIBERO demonstrations and benchmark runs of an older expert are not reused.
 LIBERO_EXPERT_REVISION = 4
 # Which of the unmet goals comes first: things go in before what holds them is closed.
 GOAL_ORDER = {"in": 0, "on": 0, "close": 2}
@@ -619,7 +620,7 @@ def _destination(scene: Scene, dest: str, predicate: str, obj: str) -> tuple[np.
         centre = scene.data.xpos[scene.body[dest]][:2].copy()
         return centre, float(pts[:, 2].max()) + 0.01, 0.01
     low, high = scene.site_box(dest)
-    centre = _free_spot(scene, dest, obj, low, high)
+    centre = _free_spot(scene, dest, obj, low, high, inside=predicate == "in")
     if predicate == "in" and _drawer(scene, dest) is not None:  # clear of the cabinet over the drawer
         out, least, most = _drawer_room(scene, dest, obj)
         along = float(centre @ out)
@@ -630,10 +631,11 @@ def _destination(scene: Scene, dest: str, predicate: str, obj: str) -> tuple[np.
     return centre, float(high[2]) + 0.01, 0.2 * float(np.min(high[:2] - low[:2]))
 
 
-def _free_spot(scene: Scene, region: str, obj: str, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+def _free_spot(scene: Scene, region: str, obj: str, low: np.ndarray, high: np.ndarray, inside: bool) -> np.ndarray:
     """Where in ``region`` (its box ``low``-``high``) ``obj``'s centre goes: the region's centre,
     else, where another object stands there already (the first moka pot on the stove), the
-    point of the region nearest it with room for ``obj``'s footprint (the roomiest if none has)."""
+    point nearest it with room for ``obj``'s footprint beside the others (and ``inside`` the
+    region: a basket's walls stand about it), the roomiest of those if none has room."""
     centre = (low[:2] + high[:2]) / 2
     parent = scene.problem.object_sites_dict[region].parent_name
     others = [scene.world_corners(n) for n in scene.problem.objects_dict if n not in (obj, parent)]
@@ -645,7 +647,10 @@ def _free_spot(scene: Scene, region: str, obj: str, low: np.ndarray, high: np.nd
     need = radius + 0.01
     if _distance_to_boxes(centre[None], lo, hi).min() >= need:
         return centre
-    grid = np.stack(np.meshgrid(np.linspace(low[0], high[0], 9), np.linspace(low[1], high[1], 9)), -1).reshape(-1, 2)
+    margin = radius if inside else 0.0
+    inner_low, inner_high = np.minimum(low[:2] + margin, centre), np.maximum(high[:2] - margin, centre)
+    axes = [np.linspace(inner_low[i], inner_high[i], 9) for i in (0, 1)]
+    grid = np.stack(np.meshgrid(*axes), -1).reshape(-1, 2)
     room = _distance_to_boxes(grid, lo, hi).min(1)
     if (room >= need).any():
         free = grid[room >= need]
