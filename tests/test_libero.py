@@ -360,9 +360,13 @@ def test_libero_expert_lifts_a_bowl_and_a_plate_by_their_rims():
         env.close()
 
 
-def test_libero_expert_puts_a_bowl_in_an_open_drawer_and_pushes_the_drawer_shut():
+def test_libero_expert_puts_two_objects_in_one_basket_and_a_bowl_in_a_drawer_it_pushes_shut():
     env = gym.make(LIBERO_SUITES["libero_10"][0])
     try:
+        # "put both the cream cheese box and the butter in the basket": the butter goes beside the
+        # cream cheese at the region's centre, its footprint inside the basket's walls
+        success, steps, _, _ = expert_episode(env, rss_gym.expert(env), task=1, init_state=1)
+        assert success and steps < 520
         # "put the black bowl in the bottom drawer of the cabinet and close it": the drawer starts
         # open less than the drawer's depth, so the bowl goes in its front part, clear of the
         # cabinet over the drawer (put at the region's centre, its rim caught on the cabinet)
