@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 import zlib
+from contextlib import closing
 from pathlib import Path
 
 import gymnasium as gym
@@ -335,8 +336,7 @@ def test_libero_expert_turns_the_hand_to_the_objects_narrow_side_and_reaches_lib
 def test_libero_expert_lifts_a_bowl_and_a_plate_by_their_rims():
     from rss_gym.envs.libero.expert import grasp
 
-    env = gym.make(LIBERO_SUITES["libero_spatial"][0])
-    try:
+    with closing(gym.make(LIBERO_SUITES["libero_spatial"][0])) as env:
         # the bowl on the stove: the rim nearest the robot is a turn of about 67 degrees away
         success, steps, start, closed = expert_episode(env, rss_gym.expert(env), task=7, init_state=1)
         assert success and steps < 220
@@ -345,10 +345,7 @@ def test_libero_expert_lifts_a_bowl_and_a_plate_by_their_rims():
         # is lifted, and the hand carries it on (opening there dropped it back into the drawer)
         success, steps, _, _ = expert_episode(env, rss_gym.expert(env), task=4, init_state=14)
         assert success and steps < 220
-    finally:
-        env.close()
-    env = gym.make(GOAL)
-    try:
+    with closing(gym.make(GOAL)) as env:
         # "push the plate to the front of the stove": the plate, 2 cm tall, is lifted by its rim and
         # carried there
         expert = rss_gym.expert(env)
@@ -356,13 +353,10 @@ def test_libero_expert_lifts_a_bowl_and_a_plate_by_their_rims():
         assert grasp(expert.scene(), "plate_1") is not None
         success, steps, _, _ = expert_episode(env, expert, task=5, init_state=0)
         assert success and steps < 300
-    finally:
-        env.close()
 
 
 def test_libero_expert_puts_two_objects_in_one_basket_and_a_bowl_in_a_drawer_it_pushes_shut():
-    env = gym.make(LIBERO_SUITES["libero_10"][0])
-    try:
+    with closing(gym.make(LIBERO_SUITES["libero_10"][0])) as env:
         # "put both the cream cheese box and the butter in the basket": the butter goes beside the
         # cream cheese at the region's centre, its footprint inside the basket's walls
         success, steps, _, _ = expert_episode(env, rss_gym.expert(env), task=1, init_state=1)
@@ -377,8 +371,6 @@ def test_libero_expert_puts_two_objects_in_one_basket_and_a_bowl_in_a_drawer_it_
         success, steps, _, _ = expert_episode(env, rss_gym.expert(env), task=3, init_state=0)
         assert success and steps < 520
         assert env.unwrapped._libero.env.object_states_dict["white_cabinet_1_bottom_region"].is_close()
-    finally:
-        env.close()
 
 
 def test_the_openpi_client_evaluates_libero_with_its_cameras_against_a_loopback_server():

@@ -497,9 +497,9 @@ class LiberoExpert(ScriptedExpert):
             return self.noisy(pick_and_place(scene, goal[1], goal[2], predicate))
         if predicate in ("turnon", "turnoff") and goal[1] in scene.body:
             return self.noisy(turn_knob(scene, goal[1], on=predicate == "turnon"))
-        if predicate == "open" and _drawer(scene, goal[1]) is not None:
+        if predicate == "open" and drawer is not None:
             return self.noisy(open_drawer(scene, goal[1]))
-        if predicate == "close" and _drawer(scene, goal[1]) is not None:
+        if predicate == "close" and drawer is not None:
             return self.noisy(close_drawer(scene, goal[1]))
         raise NotImplementedError(
             f"the LIBERO expert has no skill for the goal {tuple(goal)} of {self.env.suite} task "
@@ -548,11 +548,10 @@ def drawer_front(scene: Scene, region: str) -> DrawerFront:
     return DrawerFront(fixture, drawer, out, (bar.max(0) + bar.min(0)) / 2, abs(q - closed))
 
 
-def _facing(scene: Scene, approach: np.ndarray, closing: np.ndarray) -> np.ndarray:
+def _facing(current: np.ndarray, approach: np.ndarray, closing: np.ndarray) -> np.ndarray:
     """The hand's rotation with its z axis along ``approach`` and its fingers closing along
-    ``closing`` (a unit vector across it) either way: the nearer of the two."""
+    ``closing`` (a unit vector across it) either way: the nearer of the two to ``current``."""
     facing = np.stack([closing, np.cross(approach, closing), approach], axis=1)
-    current = scene.hand_rotation()
     if np.trace(facing.T @ current) < np.trace((facing * [-1, -1, 1]).T @ current):
         facing = facing * [-1, -1, 1]
     return facing
@@ -564,7 +563,7 @@ def open_drawer(scene: Scene, region: str) -> np.ndarray:
     front = drawer_front(scene, region)
     fixture, drawer, out, handle = front.fixture, front.body, front.out, front.handle
     current = scene.hand_rotation()
-    facing = _facing(scene, -out, np.array([0.0, 0.0, 1.0]))  # into the cabinet
+    facing = _facing(current, -out, np.array([0.0, 0.0, 1.0]))  # into the cabinet
     turn = turn_toward(current, facing)
     grip, width = scene.grip(), scene.width()
     left, right, _ = scene.contacts(fixture, drawer)
@@ -592,7 +591,8 @@ def close_drawer(scene: Scene, region: str) -> np.ndarray:
     grip = scene.grip()
     closing = np.cross([0.0, 0.0, 1.0], out)
     approach = np.cos(PUSH_PITCH) * np.array([0.0, 0.0, -1.0]) - np.sin(PUSH_PITCH) * out
-    turn = turn_toward(scene.hand_rotation(), _facing(scene, approach, closing / np.linalg.norm(closing)))
+    current = scene.hand_rotation()
+    turn = turn_toward(current, _facing(current, approach, closing / np.linalg.norm(closing)))
     offset = grip - handle
     along = float(offset @ out)  # how far in front of the handle
     across = float(np.linalg.norm((offset - along * out)[:2]))
